@@ -1,0 +1,429 @@
+"""The executor: PNP's step semantics (SEMANTICS.md §4–6) over a loaded `Plan`.
+
+One `step()`:
+1. every executable whose action place holds a token is stepped once (a running sub-plan
+   performs its own whole step here, so a child fires before its parent);
+2. the token-enabled transitions are computed, then their guards evaluated, each condition
+   at most once per step;
+3. the transitions whose guard holds fire in document order, each re-checked for tokens
+   first; where several compete for the same tokens, the choice policy says which goes first;
+4. firing consumes and produces tokens, then makes the calls (explicit ones in label order,
+   then the implicit ones).
+After the firing phase the goal is tested, then fail. When the plan ends, executables still
+running are ended.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Callable, Iterable, Protocol
+
+from pnpy.executable import Executable, ExecutableFactory
+from pnpy.petri.net import TokenGame
+from pnpy.plan import Plan, PlanTransition
+
+RUNNING, GOAL, FAIL = "running", "goal", "fail"
+
+
+class ConditionSource(Protocol):
+    """Where external atoms get their value: True, False, or None for unknown."""
+
+    def value(self, atom: str) -> bool | None: ...
+
+
+class NoConditions:
+    """Every external atom is false (the dry-run default)."""
+
+    def value(self, atom: str) -> bool | None:
+        return False
+
+
+@dataclass(frozen=True)
+class ActionEvent:
+    """A call made on an executable."""
+
+    step: int
+    kind: str  # start | end | interrupt | resume | fail
+    action: str
+    place: int
+    plan: str
+    subplan: bool = False
+    reason: str | None = None
+
+
+@dataclass(frozen=True)
+class TransitionFired:
+    step: int
+    transition: int
+    plan: str
+    chosen_by: str | None = None
+
+
+@dataclass(frozen=True)
+class StepStarted:
+    step: int
+    plan: str
+
+
+@dataclass(frozen=True)
+class PlanEnded:
+    step: int
+    plan: str
+    result: str
+    outcome: str | None
+
+
+class Observer(Protocol):
+    """Anything that watches execution: one method, typed events."""
+
+    def on_event(self, event: object) -> None: ...
+
+
+@dataclass
+class Choice:
+    """A conflict: several guard-true transitions compete for the same tokens."""
+
+    executor: "Executor"
+    step: int
+    candidates: tuple[int, ...]
+
+
+class ChoicePolicy(Protocol):
+    """Decides which of a conflict's candidates fires first. `name` is recorded per step."""
+
+    name: str
+
+    def choose(self, choice: Choice) -> int: ...
+
+
+class DocumentOrder:
+    """The static default: the earliest transition in the document wins (upstream's order)."""
+
+    name = "static"
+
+    def choose(self, choice: Choice) -> int:
+        return choice.candidates[0]
+
+
+class Executor:
+    """Plays one plan's token game with real or scripted executables."""
+
+    def __init__(
+        self,
+        plan: Plan,
+        factory: ExecutableFactory,
+        conditions: ConditionSource | None = None,
+        policy: ChoicePolicy | None = None,
+        strict: bool = False,
+        observers: Iterable[Observer] = (),
+        path: str | None = None,
+    ) -> None:
+        self.plan = plan
+        self.factory = factory
+        self.conditions: ConditionSource = conditions or NoConditions()
+        self.policy: ChoicePolicy = policy or DocumentOrder()
+        self.strict = strict
+        self.observers: list[Observer] = list(observers)
+        self.path = path or plan.name
+        self.game = TokenGame(plan.net)
+        self.step_count = 0
+        self.status = RUNNING
+        self.outcome: str | None = None
+        self.running: dict[int, Executable] = {}
+        self.suspended: dict[int, Executable] = {}
+        self._cache: dict[str, bool | None] = {}
+        self._guards = [t.guard.compile() for t in plan.transitions]
+        self._lookups = [self._make_lookup(t) for t in plan.transitions]
+        self._inputs = [frozenset(p for p, _ in plan.net.inputs(t.index)) for t in plan.transitions]
+
+    # -- public ---------------------------------------------------------------------------
+
+    @property
+    def marking(self) -> list[int]:
+        return self.game.marking
+
+    def reset(self) -> None:
+        """Back to the initial marking, with nothing running."""
+        self.end_all()
+        self.game.reset()
+        self.step_count = 0
+        self.status = RUNNING
+        self.outcome = None
+
+    def run(self, max_steps: int) -> str:
+        """Step until the plan ends or `max_steps` steps have run; returns the status."""
+        while self.status == RUNNING and self.step_count < max_steps:
+            self.step()
+        return self.status
+
+    def step(self) -> str:
+        """One step of the plan (see the module docstring); returns the status after it."""
+        if self.status != RUNNING:
+            return self.status
+        self.step_count += 1
+        k = self.step_count
+        if self.observers:
+            self._emit(StepStarted(k, self.path))
+        begin = getattr(self.conditions, "begin_step", None)
+        if begin is not None:
+            begin(k)
+        self._cache.clear()
+        self._step_executables()
+        self._fire(self._fireable())
+        self._check_end()
+        return self.status
+
+    def end_all(self, kind: str = "end") -> None:
+        """End (or interrupt) every running executable, e.g. when the plan ends or stops."""
+        for place in list(self.running):
+            ex = self.running.pop(place)
+            self._call(ex, kind)
+            self._emit_action(kind, ex.name, place)
+        self.suspended.clear()
+
+    def stop(self, outcome: str = "stopped") -> None:
+        """Stop from outside: interrupt running actions and end as a fail with `outcome`."""
+        if self.status != RUNNING:
+            return
+        self.end_all("interrupt")
+        self.status = FAIL
+        self.outcome = outcome
+        self._emit(PlanEnded(self.step_count, self.path, FAIL, outcome))
+
+    def active_places(self) -> list[int]:
+        return [i for i, m in enumerate(self.game.marking) if m > 0]
+
+    # -- phases ---------------------------------------------------------------------------
+
+    def _step_executables(self) -> None:
+        marking = self.game.marking
+        for place, ex in list(self.running.items()):
+            if marking[place] > 0:
+                try:
+                    ex.step()
+                except Exception as exc:  # the executor never crashes because of an action
+                    self._action_raised(place, ex, exc)
+
+    def _fireable(self) -> list[int]:
+        guards, lookups = self._guards, self._lookups
+        return [t for t in self.game.enabled() if guards[t](lookups[t])]
+
+    def _fire(self, candidates: list[int]) -> None:
+        if not candidates:
+            return
+        chosen: dict[int, str] = {}
+        if len(candidates) > 1:
+            candidates = self._resolve_conflicts(candidates, chosen)
+        game = self.game
+        for t in candidates:
+            if not game.is_enabled(t):
+                continue
+            game.fire(t)
+            if self.observers:
+                self._emit(TransitionFired(self.step_count, t, self.path, chosen.get(t)))
+            self._make_calls(self.plan.transitions[t])
+
+    def _resolve_conflicts(self, candidates: list[int], chosen: dict[int, str]) -> list[int]:
+        """Group candidates that share input places; let the policy pick each group's first."""
+        groups: list[list[int]] = []
+        places_of: list[set[int]] = []
+        for t in candidates:
+            inputs = self._inputs[t]
+            hits = [i for i, ps in enumerate(places_of) if ps & inputs]
+            if not hits:
+                groups.append([t])
+                places_of.append(set(inputs))
+                continue
+            first = hits[0]
+            groups[first].append(t)
+            places_of[first] |= inputs
+            for i in reversed(hits[1:]):
+                groups[first].extend(groups.pop(i))
+                places_of[first] |= places_of.pop(i)
+        ordered: list[int] = []
+        for group in groups:
+            if len(group) > 1:
+                group.sort()
+                pick = self.policy.choose(Choice(self, self.step_count, tuple(group)))
+                if pick not in group:
+                    raise ValueError(f"choice policy {self.policy.name!r} picked {pick}, not a candidate of {group}")
+                chosen[pick] = self.policy.name
+                group.remove(pick)
+                group.insert(0, pick)
+            ordered.extend(group)
+        return ordered
+
+    def _check_end(self) -> None:
+        marking = self.game.marking
+        plan = self.plan
+        goal = self._reached(plan.goal_places, marking)
+        fail = None if goal is not None else self._reached(plan.fail_places, marking)
+        if goal is None and fail is None:
+            return
+        place = goal if goal is not None else fail
+        self.status = GOAL if goal is not None else FAIL
+        self.outcome = plan.places[place].outcome or self.status
+        self.end_all()
+        self._emit(PlanEnded(self.step_count, self.path, self.status, self.outcome))
+
+    def _reached(self, targets: list[tuple[int, int]], marking: list[int]) -> int | None:
+        """The place that ends the plan, or None. Default: any target at its count; strict:
+        every target exactly at its count (upstream PNP)."""
+        if not targets:
+            return None
+        if self.strict:
+            return targets[0][0] if all(marking[p] == n for p, n in targets) else None
+        for p, n in targets:
+            if marking[p] >= n:
+                return p
+        return None
+
+    # -- calls ----------------------------------------------------------------------------
+
+    def _make_calls(self, tr: PlanTransition) -> None:
+        for call in tr.calls:
+            for place in call.places:
+                self._apply(call.kind, call.action, place)
+
+    def _apply(self, kind: str, action: str, place: int) -> None:
+        if kind == "start":
+            old = self.running.pop(place, None)
+            if old is not None:
+                self._call(old, "interrupt")
+            self.suspended.pop(place, None)
+            ex = self._create(action, place)
+            if ex is None:
+                return
+            self.running[place] = ex
+            self._call(ex, "start", place)
+        elif kind == "resume":
+            ex = self.suspended.pop(place, None) or self.running.get(place)
+            if ex is None:
+                return
+            self.running[place] = ex
+            self._call(ex, "resume", place)
+        else:
+            ex = self.running.pop(place, None)
+            if ex is None:
+                return
+            if kind == "interrupt":
+                self.suspended[place] = ex
+            self._call(ex, kind, place)
+        self._emit_action(kind, action, place)
+
+    def _create(self, action: str, place: int) -> Executable | None:
+        sub = self.plan.subplans.get(action)
+        try:
+            if sub is not None:
+                return SubPlanExecutable(self, action, sub)
+            return self.factory(action, place)
+        except Exception as exc:
+            self._action_raised(place, None, exc, action)
+            return None
+
+    def _call(self, ex: Executable, kind: str, place: int | None = None) -> None:
+        try:
+            getattr(ex, kind)()
+        except Exception as exc:
+            if place is not None:
+                self._action_raised(place, ex, exc)
+
+    def _action_raised(self, place: int, ex: Executable | None, exc: Exception, name: str | None = None) -> None:
+        """An action raised: record it as failed (the action layer refines this)."""
+        marker = getattr(ex, "mark_failed", None)
+        if marker is not None:
+            marker("exception", exc)
+        self._emit(
+            ActionEvent(self.step_count, "error", name or getattr(ex, "name", "?"), place, self.path, reason=repr(exc))
+        )
+
+    # -- conditions -----------------------------------------------------------------------
+
+    def _make_lookup(self, tr: PlanTransition) -> Callable[[str], bool | None]:
+        internal = tr.internal
+        cache = self._cache
+        running = self.running
+
+        def value_of(atom: str) -> bool | None:
+            spec = internal.get(atom)
+            if spec is not None:
+                condition, places = spec
+                for p in places:
+                    ex = running.get(p)
+                    if ex is None:
+                        continue
+                    if condition == "finished" and ex.finished:
+                        return True
+                    if condition == "failed" and ex.failed:
+                        return True
+                    if condition == "running" and not ex.finished and not ex.failed:
+                        return True
+                return False
+            if atom in cache:
+                return cache[atom]
+            value = self.conditions.value(atom)
+            cache[atom] = value
+            return value
+
+        return value_of
+
+    # -- observers ------------------------------------------------------------------------
+
+    def _emit(self, event: object) -> None:
+        for obs in self.observers:
+            obs.on_event(event)
+
+    def _emit_action(self, kind: str, action: str, place: int) -> None:
+        if self.observers:
+            sub = action in self.plan.subplans
+            self._emit(ActionEvent(self.step_count, kind, action, place, self.path, subplan=sub))
+
+
+class SubPlanExecutable:
+    """A sub-plan running in its parent's action place (SEMANTICS.md §6)."""
+
+    def __init__(self, parent: Executor, name: str, plan: Plan) -> None:
+        self.name = name
+        self.child = Executor(
+            plan,
+            parent.factory,
+            parent.conditions,
+            parent.policy,
+            parent.strict,
+            parent.observers,
+            path=f"{parent.path}/{name}",
+        )
+        self._parent = parent
+
+    def start(self) -> None:
+        self.child.reset()
+        self.child.step_count = self._parent.step_count
+
+    def step(self) -> None:
+        self.child.step_count = self._parent.step_count - 1
+        self.child.step()
+
+    def end(self) -> None:
+        self.child.end_all()
+
+    def interrupt(self) -> None:
+        self.child.end_all("interrupt")
+
+    def resume(self) -> None:
+        pass
+
+    def fail(self) -> None:
+        self.child.end_all("interrupt")
+
+    @property
+    def finished(self) -> bool:
+        return self.child.status == GOAL
+
+    @property
+    def failed(self) -> bool:
+        return self.child.status == FAIL
+
+
+def attach(executor: Executor, observer: Any) -> None:
+    """Add an observer to a running executor (and to sub-plans it starts later)."""
+    executor.observers.append(observer)

@@ -1,0 +1,104 @@
+"""Loading plan files of any supported format, with their sub-plans.
+
+`load_plan(path)` reads the file (refusing binary data and files over a size limit), picks the
+reader by extension, and resolves sub-plans: an action place `S.exec` is a sub-plan when a
+plan file named `S` (any supported extension) lies beside the parent. A sub-plan that
+includes itself, directly or through others, is an error naming the cycle.
+"""
+
+from __future__ import annotations
+
+import importlib
+from pathlib import Path
+from typing import Callable
+
+from pnpy.diagnostics import Location, PlanError, display_path
+from pnpy.plan import Plan
+
+MAX_PLAN_BYTES = 16 * 1024 * 1024
+"""Plans are hand-written or generated nets: anything bigger is refused, not parsed."""
+
+PLAN_EXTENSIONS = (".pnml", ".yaml", ".yml", ".plan")
+
+Reader = Callable[[bytes, str], Plan]
+
+
+def _reader(suffix: str) -> Reader:
+    """The reader for a file extension, imported only when needed."""
+    modules = {
+        ".pnml": ("pnpy.pnml", "read_pnml"),
+        ".yaml": ("pnpy.yamlplan", "read_yaml_plan"),
+        ".yml": ("pnpy.yamlplan", "read_yaml_plan"),
+        ".plan": ("pnpy.exec_rules.textplan", "read_text_plan"),
+    }
+    module, func = modules[suffix]
+    return getattr(importlib.import_module(module), func)
+
+
+def read_plan_bytes(path: Path, max_bytes: int = MAX_PLAN_BYTES) -> bytes:
+    """A plan file's bytes, or a PlanError for missing, oversized, empty or binary files."""
+    shown = display_path(path)
+    try:
+        size = path.stat().st_size
+    except FileNotFoundError:
+        raise PlanError("no such plan file", Location(shown)) from None
+    except OSError as exc:
+        raise PlanError(f"cannot read plan file: {exc.strerror}", Location(shown)) from None
+    if path.is_dir():
+        raise PlanError("is a directory, not a plan file", Location(shown))
+    if size > max_bytes:
+        raise PlanError(
+            f"file is {size / 1e6:.1f} MB, over the {max_bytes / 1e6:.0f} MB limit for plan files",
+            Location(shown),
+        )
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise PlanError(f"cannot read plan file: {exc.strerror}", Location(shown)) from None
+    if not data.strip():
+        raise PlanError("empty plan file", Location(shown, 1, 1))
+    if b"\x00" in data[:8192]:
+        raise PlanError("binary data, not a plan file", Location(shown, 1, 1))
+    return data
+
+
+def load_plan(path: str | Path, resolve_subplans: bool = True, _stack: tuple[Path, ...] = ()) -> Plan:
+    """Load a plan file and, recursively, the sub-plans it refers to."""
+    path = Path(path)
+    shown = display_path(path)
+    suffix = path.suffix.lower()
+    if suffix not in PLAN_EXTENSIONS:
+        raise PlanError(
+            f"unknown plan format {suffix or '(no extension)'!r}; expected one of {', '.join(PLAN_EXTENSIONS)}",
+            Location(shown),
+        )
+    data = read_plan_bytes(path)
+    plan = _reader(suffix)(data, shown)
+    if resolve_subplans:
+        attach_subplans(plan, path, _stack + (path.resolve(),))
+    return plan
+
+
+def find_subplan_file(directory: Path, name: str) -> Path | None:
+    """The plan file called `name` in `directory`, if any (PNML first, as upstream)."""
+    for ext in PLAN_EXTENSIONS:
+        candidate = directory / f"{name}{ext}"
+        if candidate.is_file():
+            return candidate
+    return None
+
+
+def attach_subplans(plan: Plan, path: Path, stack: tuple[Path, ...]) -> None:
+    """Resolve every action place of `plan` that names a plan file beside `path`."""
+    directory = path.parent
+    for place in plan.places:
+        action = place.action
+        if not action or action in plan.subplans:
+            continue
+        found = find_subplan_file(directory, action)
+        if found is None:
+            continue
+        if found.resolve() in stack:
+            chain = " -> ".join(p.stem for p in stack + (found.resolve(),))
+            raise PlanError(f"sub-plan {action!r} includes itself ({chain})", place.location)
+        plan.subplans[action] = load_plan(found, True, stack)
