@@ -47,6 +47,8 @@ class PlanPlace:
     outcome: str | None = None
     """For goal and fail places: the outcome a run reports (`goal`/`fail` unless named)."""
     position: tuple[float, float] | None = None
+    params: dict[str, Any] = field(default_factory=dict)
+    """Named parameters of the action in this place (YAML plans); PNML plans have none."""
 
     @property
     def action(self) -> str | None:
@@ -134,8 +136,11 @@ class PlanBuilder:
         self.source = source
         self.net = PetriNet(name)
         self._places: list[tuple[str, str, Location, str | None, tuple[float, float] | None]] = []
+        """(id, label, location, outcome, position) per place, in index order."""
         self._transitions: list[tuple[str, str, Location, tuple[float, float] | None]] = []
+        """(id, label, location, position) per transition, in index order."""
         self._arc_keys: dict[tuple[str, str], int] = {}
+        self._params: dict[int, dict[str, Any]] = {}
         self.warnings: list[Diagnostic] = []
         self.comments: list[tuple[str, tuple[float, float] | None]] = []
         self.choice_points: list[ChoicePointSpec] = []
@@ -153,12 +158,15 @@ class PlanBuilder:
         location: Location,
         outcome: str | None = None,
         position: tuple[float, float] | None = None,
+        params: dict[str, Any] | None = None,
     ) -> int:
+        """Add a place; `label` follows PNP's place-label rules (`X.exec`, `goal`...)."""
         try:
             index = self.net.add_place(pid, initial)
         except NetError as exc:
             raise PlanError(str(exc), location) from None
         self._places.append((pid, label, location, outcome, position))
+        self._params[index] = dict(params or {})
         return index
 
     def add_transition(
@@ -224,7 +232,7 @@ class PlanBuilder:
             if outcome is None and (label.goal or label.fail):
                 # A named goal/fail place (`stopped fail`) reports its name as the outcome.
                 outcome = label.names[0] if label.names else ("goal" if label.goal else "fail")
-            places.append(PlanPlace(i, pid, label, loc, outcome, pos))
+            places.append(PlanPlace(i, pid, label, loc, outcome, pos, self._params.get(i, {})))
         return places
 
     def _build_transition(self, index: int, places: list[PlanPlace]) -> PlanTransition:

@@ -1,0 +1,344 @@
+"""The `pnpy` command: validate, analyze, render, dry-run, convert and the later verbs.
+
+Every plan problem is printed as one `file:line:col: message` line with a non-zero exit
+(1 for a bad plan, 2 for bad usage); a traceback is shown only with PNPY_DEBUG=1.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import os
+import sys
+from pathlib import Path
+from typing import Callable, Sequence
+
+from pnpy.diagnostics import Diagnostic, PlanError, display_path
+
+EXIT_OK, EXIT_ERROR, EXIT_USAGE, EXIT_PLAN_FAILED = 0, 1, 2, 3
+
+# Modules that add their own sub-commands: each has register(subparsers).
+PLUGIN_COMMANDS = (
+    "pnpy.runner_cli",
+    "pnpy.learning.cli",
+    "pnpy.museum.cli",
+    "pnpy.engagement.cli",
+    "pnpy.ros.cli",
+)
+
+
+class UsageError(Exception):
+    """A command line that does not make sense (exit 2)."""
+
+
+def _key_values(items: Sequence[str], what: str, convert: Callable[[str], object]) -> dict:
+    out: dict = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        if not sep or not name:
+            raise UsageError(f"{what} {item!r} is not NAME=VALUE")
+        try:
+            out.setdefault(name, []).append(convert(value))
+        except ValueError as exc:
+            raise UsageError(f"{what} {item!r}: {exc}") from None
+    return out
+
+
+def _positive_int(text: str) -> int:
+    value = int(text)
+    if value < 0:
+        raise ValueError("must not be negative")
+    return value
+
+
+# -- validate -----------------------------------------------------------------------------
+
+
+def plan_files(paths: Sequence[str]) -> list[Path]:
+    """Plan files named on the command line, directories expanded file by file."""
+    from pnpy.loader import PLAN_EXTENSIONS
+
+    files: list[Path] = []
+    for raw in paths:
+        p = Path(raw)
+        if p.is_dir():
+            found = sorted(f for f in p.rglob("*") if f.is_file() and f.suffix.lower() in PLAN_EXTENSIONS)
+            found = [f for f in found if not f.name.endswith((".bindings.yaml", ".rules.yaml"))]
+            files.extend(found)
+        else:
+            files.append(p)
+    return files
+
+
+def validate_file(path: Path, vocabulary: set[str] | None, max_markings: int) -> list[Diagnostic]:
+    """All diagnostics of one plan file (load errors included)."""
+    from pnpy.analysis import analyse, reachability_warnings, trap_warnings
+    from pnpy.loader import load_plan
+
+    try:
+        plan = load_plan(path)
+    except PlanError as exc:
+        return [exc.diagnostic]
+    found = list(plan.warnings)
+    for sub in plan.subplans.values():
+        found.extend(sub.warnings)
+    found.extend(trap_warnings(plan, vocabulary))
+    found.extend(reachability_warnings(analyse(plan, max_markings)))
+    return found
+
+
+def cmd_validate(args: argparse.Namespace) -> int:
+    vocabulary = None
+    if args.conditions:
+        vocabulary = {a.strip() for a in args.conditions.split(",") if a.strip()}
+    files = plan_files(args.plans)
+    if not files:
+        raise UsageError("no plan files found in " + ", ".join(args.plans))
+    errors = 0
+    for path in files:
+        diags = validate_file(path, vocabulary, args.max_markings)
+        for d in diags:
+            if d.severity == "error" or not args.quiet:
+                print(d)
+        bad = sum(1 for d in diags if d.severity == "error")
+        errors += bad
+        if args.verbose and not bad:
+            print(f"{display_path(path)}: ok ({sum(1 for d in diags if d.severity == 'warning')} warnings)")
+    return EXIT_ERROR if errors else EXIT_OK
+
+
+# -- analyze ------------------------------------------------------------------------------
+
+
+def cmd_analyze(args: argparse.Namespace) -> int:
+    from pnpy.analysis import analyse, describe_marking, describe_place, describe_transition
+    from pnpy.loader import load_plan
+
+    plan = load_plan(args.plan)
+    a = analyse(plan, args.max_markings)
+    reach = a.reach
+    if args.json:
+        print(json.dumps(analysis_json(a), indent=2))
+        return EXIT_OK
+    print(f"plan {plan.name} ({display_path(args.plan)}): {plan.net.n_places} places, {plan.net.n_transitions} transitions")
+    state = "complete" if reach.complete else f"INCOMPLETE: {reach.message}"
+    print(f"reachable markings: {len(reach.markings)} ({state})")
+    bound = max(reach.bounds) if reach.bounds else 0
+    print(f"bound: {bound}-bounded" + (" (safe)" if bound <= 1 else ""))
+    print(f"goal reachable: {'yes' if a.goal_reachable else 'no'}; fail reachable: {'yes' if a.fail_reachable else 'no'}")
+    print(f"deadlocks: {len(reach.deadlocks)}")
+    for i in reach.deadlocks[: args.limit]:
+        print(f"  {describe_marking(plan, reach.markings[i])}")
+    if a.dead_transitions:
+        print("dead transitions: " + ", ".join(describe_transition(plan, t) for t in a.dead_transitions))
+    if a.unreached_places:
+        print("never marked: " + ", ".join(describe_place(plan, p) for p in a.unreached_places))
+    print(f"choice points: {len(a.choice_points)}")
+    for cp in a.choice_points:
+        where = ", ".join(describe_place(plan, p) for p in cp.places)
+        print(f"  at {where} (in {cp.markings} markings):")
+        for t in cp.candidates:
+            tr = plan.transitions[t]
+            guard = f" guard [{tr.guard_text}]" if tr.guard_text else ""
+            print(f"    {describe_transition(plan, t)}{guard}")
+    return EXIT_OK
+
+
+def analysis_json(a) -> dict:
+    plan, reach = a.plan, a.reach
+    return {
+        "plan": plan.name,
+        "places": plan.net.n_places,
+        "transitions": plan.net.n_transitions,
+        "markings": len(reach.markings),
+        "complete": reach.complete,
+        "message": reach.message,
+        "bound": max(reach.bounds) if reach.bounds else 0,
+        "deadlocks": len(reach.deadlocks),
+        "dead_transitions": [plan.transitions[t].id for t in a.dead_transitions],
+        "never_marked": [plan.places[p].id for p in a.unreached_places],
+        "goal_reachable": a.goal_reachable,
+        "fail_reachable": a.fail_reachable,
+        "choice_points": [
+            {"places": [plan.places[p].id for p in cp.places], "candidates": [plan.transitions[t].id for t in cp.candidates]}
+            for cp in a.choice_points
+        ],
+    }
+
+
+# -- render / convert ---------------------------------------------------------------------
+
+
+def cmd_render(args: argparse.Namespace) -> int:
+    from pnpy.loader import load_plan
+    from pnpy.render import render_plan
+
+    plan = load_plan(args.plan)
+    marking = None
+    if args.marking:
+        marking = list(plan.net.initial) if args.marking == "initial" else parse_marking(plan, args.marking)
+    render_plan(plan, args.output, marking=marking)
+    print(f"wrote {args.output}")
+    return EXIT_OK
+
+
+def parse_marking(plan, text: str) -> list[int]:
+    """`P1=1,goal=2` (place ids or labels) -> a full marking."""
+    marking = [0] * plan.net.n_places
+    for item in text.split(","):
+        name, _, count = item.partition("=")
+        try:
+            place = plan.place_named(name.strip())
+        except KeyError:
+            raise UsageError(f"--marking: no place {name.strip()!r}") from None
+        try:
+            marking[place.index] = int(count or "1")
+        except ValueError:
+            raise UsageError(f"--marking: {item!r} is not PLACE=N") from None
+    return marking
+
+
+def cmd_convert(args: argparse.Namespace) -> int:
+    from pnpy.loader import load_plan
+    from pnpy.pnml import write_pnml
+
+    plan = load_plan(args.plan)
+    if not args.output.endswith(".pnml"):
+        raise UsageError("convert writes PNML: the output must end with .pnml")
+    Path(args.output).write_text(write_pnml(plan), encoding="utf-8")
+    for name, sub in plan.subplans.items():
+        target = Path(args.output).parent / f"{name}.pnml"
+        if not target.exists():
+            target.write_text(write_pnml(sub), encoding="utf-8")
+    print(f"wrote {args.output}")
+    return EXIT_OK
+
+
+# -- dry-run ------------------------------------------------------------------------------
+
+
+def cmd_dry_run(args: argparse.Namespace) -> int:
+    from pnpy.dryrun import dry_run, parse_window, write_jsonl
+    from pnpy.loader import load_plan
+
+    durations = {k: v[-1] for k, v in _key_values(args.duration, "--duration", _positive_int).items()}
+    windows = _key_values(args.condition, "--condition", parse_window)
+    plan = load_plan(args.plan)
+    record = dry_run(plan, args.steps, durations, windows, strict=args.strict)
+    if args.trace == "jsonl":
+        write_jsonl(record, sys.stdout)
+    else:
+        print_dry_run(plan, record)
+    return EXIT_OK
+
+
+def print_dry_run(plan, record) -> None:
+    """A readable account: one line per step that did something, then the result."""
+    by_step: dict[int, list[str]] = {}
+    for step, kind, action in record.events:
+        by_step.setdefault(step, []).append(f"{kind} {action}")
+    width = len(str(max(record.last_step, 1)))
+    for step in sorted(by_step):
+        print(f"step {step:>{width}}: " + ", ".join(by_step[step]))
+    if record.result == "running":
+        print(f"still running after {record.last_step} steps")
+    else:
+        extra = f" (outcome {record.outcome})" if record.outcome and record.outcome != record.result else ""
+        print(f"{record.result} at step {record.last_step}{extra}")
+
+
+# -- parser -------------------------------------------------------------------------------
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="pnpy",
+        description="Petri Net Plans for robots: validate, analyse, render, dry-run and run plans.",
+    )
+    parser.add_argument("--version", action="version", version=f"pnpy {_version()}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+
+    p = sub.add_parser("validate", help="check plans; errors and warnings as file:line:col")
+    p.add_argument("plans", nargs="+", metavar="PLAN|DIR")
+    p.add_argument("--conditions", help="comma-separated condition vocabulary: warn on guards over other atoms")
+    p.add_argument("--max-markings", type=int, default=100_000, help="reachability bound (default 100000)")
+    p.add_argument("-q", "--quiet", action="store_true", help="print errors only")
+    p.add_argument("-v", "--verbose", action="store_true", help="also list the files that are fine")
+    p.set_defaults(func=cmd_validate)
+
+    p = sub.add_parser("analyze", aliases=["analyse"], help="reachability summary and choice points")
+    p.add_argument("plan")
+    p.add_argument("--max-markings", type=int, default=100_000)
+    p.add_argument("--limit", type=int, default=10, help="deadlock markings to list")
+    p.add_argument("--json", action="store_true", help="machine-readable output")
+    p.set_defaults(func=cmd_analyze)
+
+    p = sub.add_parser("render", help="draw a plan as .svg, .png or .dot")
+    p.add_argument("plan")
+    p.add_argument("-o", "--output", required=True, help="FILE.svg, FILE.png or FILE.dot")
+    p.add_argument("--marking", help="'initial' or PLACE=N,... to draw tokens")
+    p.set_defaults(func=cmd_render)
+
+    p = sub.add_parser("convert", help="write a plan (YAML, .plan, PNML) as PNP PNML")
+    p.add_argument("plan")
+    p.add_argument("-o", "--output", required=True)
+    p.set_defaults(func=cmd_convert)
+
+    p = sub.add_parser("dry-run", help="run with scripted durations and conditions")
+    p.add_argument("plan")
+    p.add_argument("--steps", type=int, default=50)
+    p.add_argument("--duration", action="append", default=[], metavar="NAME=N", help="steps executable NAME takes (default 2)")
+    p.add_argument("--condition", action="append", default=[], metavar="ATOM=FROM-TO", help="atom true in steps FROM..TO")
+    p.add_argument("--trace", choices=["jsonl", "text"], default="text", help="jsonl: one JSON object per call")
+    p.add_argument("--strict", action="store_true", help="upstream goal/fail rule (all goal places exactly marked)")
+    p.set_defaults(func=cmd_dry_run)
+
+    for module in PLUGIN_COMMANDS:
+        try:
+            mod = importlib.import_module(module)
+        except ModuleNotFoundError as exc:
+            if exc.name and (exc.name == module or module.startswith(exc.name + ".")):
+                continue
+            raise
+        mod.register(sub)
+    return parser
+
+
+def _version() -> str:
+    try:
+        from importlib.metadata import version
+
+        return version("pnpy")
+    except Exception:
+        return "unknown"
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return EXIT_USAGE
+    try:
+        return int(args.func(args) or 0)
+    except PlanError as exc:
+        print(f"{exc}", file=sys.stderr)
+        return EXIT_ERROR
+    except UsageError as exc:
+        print(f"pnpy {args.command}: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print("pnpy: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        return EXIT_OK
+    except Exception as exc:  # last resort: one line, traceback only when asked
+        if os.environ.get("PNPY_DEBUG"):
+            raise
+        print(f"pnpy {args.command}: error: {exc} (set PNPY_DEBUG=1 for the traceback)", file=sys.stderr)
+        return EXIT_ERROR
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,775 @@
+"""SQLite episode store: every robot run, step by step, in one durable file.
+
+Months of museum tours end up here: episodes, the (state, action, next
+state, reward) steps that rebuild a learner, the engagement measured during
+each action, and the learner's settings. Only the standard library's
+``sqlite3`` is used.
+
+Guarantees (see docs/store.md):
+
+* every ``record_*`` / ``begin`` / ``end`` call is its own committed, fsynced
+  transaction, so a run killed at any moment loses at most the call in flight;
+* an episode whose writing process died is marked ``aborted`` the next time a
+  writer opens the file;
+* the schema is versioned and migrated forward atomically on open;
+* WAL journaling lets a reader (``read_only=True``) read while a writer writes.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import numbers
+import os
+import socket
+import sqlite3
+import threading
+import uuid
+import weakref
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from types import TracebackType
+from typing import Any, NamedTuple
+
+from pnpy.learning import store_schema as schema
+
+__all__ = [
+    "ActionEngagement",
+    "Episode",
+    "EpisodeStore",
+    "KNOWN_OUTCOMES",
+    "Step",
+    "StoreError",
+    "Transition",
+]
+
+#: Outcomes the executor uses; any non-empty string is accepted. ``aborted``
+#: is what the store writes for episodes whose process died.
+KNOWN_OUTCOMES: tuple[str, ...] = ("goal", "ended", "stopped", "abandoned", "fail", "aborted")
+ABORTED = "aborted"
+
+_BATCH = 1000  # rows fetched per query by the iterators (bounded memory, no long reads)
+
+# Tokens of the stores open in this process: an episode written by this
+# process is alive exactly while the store that began it is open.
+_LIVE_TOKENS: set[str] = set()
+
+
+class StoreError(Exception):
+    """A problem with the store file or its use, with the file named in the message."""
+
+
+@dataclass(frozen=True)
+class Episode:
+    """One row of ``episodes``; ``outcome``/``ended_at`` are None while it runs."""
+
+    id: int
+    plan: str
+    policy: str
+    started_at: float
+    ended_at: float | None
+    outcome: str | None
+    meta: dict[str, Any]
+
+
+@dataclass(frozen=True)
+class Step:
+    """One row of ``steps``: the transition taken at step ``h`` of an episode."""
+
+    episode_id: int
+    h: int
+    state: str
+    action: str
+    next_state: str
+    reward: float
+    policy: str
+    t: float
+
+
+@dataclass(frozen=True)
+class ActionEngagement:
+    """Engagement measured while one action ran (``mean``/``level`` None without samples)."""
+
+    episode_id: int
+    seq: int
+    action: str
+    place: str
+    started_at: float
+    ended_at: float
+    mean: float | None
+    count: int
+    level: str | None
+
+
+class Transition(NamedTuple):
+    """What a learner needs from a step, in the order UCBVI counts it."""
+
+    h: int
+    state: str
+    action: str
+    reward: float
+    next_state: str
+
+
+# --------------------------------------------------------------------- writers
+
+
+def _process_start(pid: int) -> int | None:
+    """Start time of ``pid`` in clock ticks since boot (Linux), to detect PID reuse."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return None
+    fields = stat[stat.rfind(")") + 2 :].split()
+    try:
+        return int(fields[19])  # field 22 of stat; fields[0] is field 3
+    except (IndexError, ValueError):
+        return None
+
+
+def _process_alive(pid: int, start: int | None) -> bool:
+    """Whether process ``pid`` (started at ``start`` if known) still runs on this host."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        pass  # exists, owned by another user
+    except OSError:
+        return True  # cannot tell: never abort a possibly live run
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+        if stat[stat.rfind(")") + 2 :].split()[0] == "Z":
+            return False  # zombie: dead, not yet reaped
+    except (OSError, IndexError):
+        pass
+    return start is None or _process_start(pid) in (None, start)
+
+
+def _new_writer() -> dict[str, Any]:
+    """Identity of this store object as a writer, stored with the episodes it begins."""
+    pid = os.getpid()
+    return {
+        "host": socket.gethostname(),
+        "pid": pid,
+        "start": _process_start(pid),
+        "token": uuid.uuid4().hex,
+    }
+
+
+def _writer_alive(writer: str | None) -> bool:
+    """Whether the writer recorded in an episode may still be running."""
+    if not writer:
+        return False
+    try:
+        info = json.loads(writer)
+        host, pid, start, token = info["host"], int(info["pid"]), info["start"], info["token"]
+    except (ValueError, TypeError, KeyError):
+        return False
+    if host != socket.gethostname():
+        return False  # WAL needs one host: the file was moved here, its writer is gone
+    if pid == os.getpid():
+        return token in _LIVE_TOKENS
+    return _process_alive(pid, start)
+
+
+# ------------------------------------------------------------------ validation
+
+
+def _text(name: str, value: object) -> str:
+    """Check a text argument (the store keeps keys opaque but never half-written)."""
+    if not isinstance(value, str):
+        raise TypeError(f"{name} must be str, not {type(value).__name__}")
+    return value
+
+
+def _name(name: str, value: object) -> str:
+    """Check a non-empty text argument such as a plan, policy or outcome."""
+    if not _text(name, value):
+        raise ValueError(f"{name} must not be empty")
+    return value  # type: ignore[return-value]
+
+
+def _number(name: str, value: object) -> float:
+    """Check a finite real, numpy scalars included (SQLite would store NaN as NULL)."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise TypeError(f"{name} must be a number, not {type(value).__name__}")
+    number = float(value)
+    if not math.isfinite(number):
+        raise ValueError(f"{name} must be finite, got {value!r}")
+    return number
+
+
+def _count(name: str, value: object) -> int:
+    """Check a non-negative integer, numpy integers included (sqlite3 cannot bind those)."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise TypeError(f"{name} must be an integer, not {type(value).__name__}")
+    integer = int(value)
+    if integer < 0:
+        raise ValueError(f"{name} must be >= 0, got {integer}")
+    return integer
+
+
+def _json(name: str, value: object) -> str:
+    """Encode a JSON value strictly (no NaN/Infinity, which JSON cannot hold)."""
+    try:
+        return json.dumps(value, sort_keys=True, allow_nan=False)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name} is not JSON-serialisable: {exc}") from exc
+
+
+def _by_episode(alias: str, episode_id: int | None) -> tuple[str, tuple[Any, ...]]:
+    """WHERE clause and parameters selecting one episode's rows, or all rows."""
+    if episode_id is None:
+        return "1", ()
+    return f"{alias}.episode_id = ?", (_count("episode_id", episode_id),)
+
+
+# ----------------------------------------------------------------------- store
+
+
+class EpisodeStore:
+    """A durable store of episodes in one SQLite file (WAL mode).
+
+    ``EpisodeStore(path)`` opens or creates the file as a writer: it migrates
+    the schema and marks episodes of dead writers ``aborted``. With
+    ``read_only=True`` nothing is changed and writes raise ``StoreError``.
+    Safe to share between threads of one process.
+    """
+
+    def __init__(
+        self, path: str | os.PathLike[str], *, read_only: bool = False, timeout: float = 10.0
+    ) -> None:
+        self._path = Path(path)
+        self._read_only = read_only
+        self._lock = threading.RLock()
+        self._writer = _new_writer()
+        self._writer_json = json.dumps(self._writer, sort_keys=True)
+        self._conn: sqlite3.Connection | None = None
+        self.aborted_on_open: tuple[int, ...] = ()
+        """Ids of the episodes this open marked ``aborted``."""
+        try:
+            self._conn = self._connect(timeout)
+            if read_only:
+                self._check_readable()
+            else:
+                self._prepare_writer()
+                _LIVE_TOKENS.add(self._writer["token"])
+                weakref.finalize(self, _LIVE_TOKENS.discard, self._writer["token"])
+                self.aborted_on_open = self.mark_aborted()
+        except StoreError:
+            self._close_quietly()
+            raise
+        except sqlite3.Error as exc:
+            self._close_quietly()
+            raise StoreError(f"{self._path}: cannot open episode store: {exc}") from exc
+
+    # -- opening
+
+    def _connect(self, timeout: float) -> sqlite3.Connection:
+        """Open the connection in autocommit mode (transactions are explicit)."""
+        if self._path.is_dir():
+            raise StoreError(f"{self._path}: is a directory, not an episode store")
+        if self._read_only:
+            if not self._path.is_file():
+                raise StoreError(f"{self._path}: no such episode store")
+            target, uri = self._path.resolve().as_uri() + "?mode=ro", True
+        else:
+            try:
+                self._path.parent.mkdir(parents=True, exist_ok=True)
+            except OSError as exc:
+                raise StoreError(f"{self._path}: cannot create its folder: {exc}") from exc
+            target, uri = str(self._path), False
+        conn = sqlite3.connect(
+            target, uri=uri, timeout=timeout, isolation_level=None, check_same_thread=False
+        )
+        conn.execute(f"PRAGMA busy_timeout = {int(timeout * 1000)}")
+        return conn
+
+    def _header(self) -> tuple[int, int, int]:
+        """(application_id, user_version, number of schema objects) of the file."""
+        conn = self._live()
+        app_id = conn.execute("PRAGMA application_id").fetchone()[0]
+        version = conn.execute("PRAGMA user_version").fetchone()[0]
+        objects = conn.execute("SELECT count(*) FROM sqlite_master").fetchone()[0]
+        return app_id, version, objects
+
+    def _check_header(self, app_id: int, version: int, objects: int) -> None:
+        """Refuse foreign databases and files from a newer pnpy."""
+        blank = app_id == 0 and version == 0 and objects == 0  # a new or empty file
+        if app_id != schema.APPLICATION_ID and not blank:
+            raise StoreError(f"{self._path}: an SQLite database, but not a pnpy episode store")
+        if version > schema.CURRENT_VERSION:
+            raise StoreError(
+                f"{self._path}: schema version {version} is newer than this pnpy knows "
+                f"({schema.CURRENT_VERSION}); upgrade pnpy to open it"
+            )
+
+    def _check_readable(self) -> None:
+        """A read-only store must already be at the current schema (it cannot migrate)."""
+        app_id, version, objects = self._header()
+        self._check_header(app_id, version, objects)
+        if version < schema.CURRENT_VERSION:
+            what = "is empty" if version == 0 else f"has schema version {version}"
+            raise StoreError(
+                f"{self._path}: {what}, this pnpy needs {schema.CURRENT_VERSION}; "
+                "open it once without read_only to create or migrate it"
+            )
+        self._live().execute("PRAGMA query_only = ON")
+
+    def _prepare_writer(self) -> None:
+        """Check the header, switch to WAL with full fsync, then migrate atomically."""
+        conn = self._live()
+        self._check_header(*self._header())
+        conn.execute("PRAGMA journal_mode = WAL")
+        conn.execute("PRAGMA synchronous = FULL")  # a commit survives power loss, not just a kill
+        conn.execute("PRAGMA foreign_keys = ON")
+        with self._transaction():
+            # Re-read inside the write lock: another writer may have migrated meanwhile.
+            app_id, version, objects = self._header()
+            self._check_header(app_id, version, objects)
+            if version < schema.CURRENT_VERSION:
+                schema.migrate(conn, version)
+
+    # -- plumbing
+
+    def _live(self) -> sqlite3.Connection:
+        """The open connection, or StoreError once closed."""
+        if self._conn is None:
+            raise StoreError(f"{self._path}: episode store is closed")
+        return self._conn
+
+    def _writable(self) -> sqlite3.Connection:
+        """The connection, refusing writes on a read-only store."""
+        if self._read_only:
+            raise StoreError(f"{self._path}: episode store is open read-only")
+        return self._live()
+
+    @contextmanager
+    def _transaction(self) -> Iterator[sqlite3.Connection]:
+        """One write transaction (BEGIN IMMEDIATE ... COMMIT), rolled back on error."""
+        with self._lock:
+            conn = self._writable()
+            try:
+                conn.execute("BEGIN IMMEDIATE")
+            except sqlite3.Error as exc:
+                raise StoreError(f"{self._path}: cannot start a write: {exc}") from exc
+            try:
+                yield conn
+                conn.execute("COMMIT")
+            except BaseException as exc:
+                if conn.in_transaction:
+                    try:
+                        conn.execute("ROLLBACK")
+                    except sqlite3.Error:
+                        pass  # SQLite already rolled back (e.g. after an I/O error)
+                if isinstance(exc, sqlite3.Error):
+                    raise StoreError(f"{self._path}: write failed: {exc}") from exc
+                raise
+
+    def _query(self, sql: str, params: tuple[Any, ...] = ()) -> list[tuple[Any, ...]]:
+        """Run one read query and fetch all of its rows."""
+        with self._lock:
+            conn = self._live()
+            try:
+                return conn.execute(sql, params).fetchall()
+            except sqlite3.Error as exc:
+                raise StoreError(f"{self._path}: read failed: {exc}") from exc
+
+    def _close_quietly(self) -> None:
+        """Close the connection after a failed open, ignoring errors."""
+        _LIVE_TOKENS.discard(self._writer["token"])
+        if self._conn is not None:
+            try:
+                self._conn.close()
+            except sqlite3.Error:
+                pass
+            self._conn = None
+
+    def _require_open(self, conn: sqlite3.Connection, episode_id: int) -> None:
+        """StoreError unless the episode exists and has not ended."""
+        row = conn.execute("SELECT outcome FROM episodes WHERE id = ?", (episode_id,)).fetchone()
+        if row is None:
+            raise StoreError(f"{self._path}: no episode {episode_id}")
+        if row[0] is not None:
+            raise StoreError(f"{self._path}: episode {episode_id} has already ended ({row[0]})")
+
+    # -- lifecycle
+
+    @property
+    def path(self) -> Path:
+        """The store file."""
+        return self._path
+
+    @property
+    def read_only(self) -> bool:
+        """Whether this store was opened with ``read_only=True``."""
+        return self._read_only
+
+    @property
+    def schema_version(self) -> int:
+        """The schema version of the open file."""
+        return int(self._query("PRAGMA user_version")[0][0])
+
+    def close(self) -> None:
+        """Close the file; idempotent. Episodes left open are aborted by the next writer."""
+        with self._lock:
+            if self._conn is None:
+                return
+            _LIVE_TOKENS.discard(self._writer["token"])
+            conn, self._conn = self._conn, None
+            try:
+                conn.close()
+            except sqlite3.Error as exc:
+                raise StoreError(f"{self._path}: close failed: {exc}") from exc
+
+    def __enter__(self) -> EpisodeStore:
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self.close()
+
+    def __repr__(self) -> str:
+        mode = "read-only" if self._read_only else "writer"
+        state = "closed" if self._conn is None else "open"
+        return f"EpisodeStore({str(self._path)!r}, {mode}, {state})"
+
+    # -- writing
+
+    def begin_episode(
+        self, plan: str, policy: str, started_at: float, meta: Mapping[str, Any] | None = None
+    ) -> int:
+        """Start an episode and return its id (committed at once)."""
+        plan, policy = _name("plan", plan), _name("policy", policy)
+        started = _number("started_at", started_at)
+        if meta is not None and not isinstance(meta, Mapping):
+            raise TypeError(f"meta must be a mapping, not {type(meta).__name__}")
+        meta_json = _json("meta", dict(meta or {}))
+        with self._transaction() as conn:
+            cur = conn.execute(
+                "INSERT INTO episodes (plan, policy, started_at, meta, writer) VALUES (?, ?, ?, ?, ?)",
+                (plan, policy, started, meta_json, self._writer_json),
+            )
+            return int(cur.lastrowid)  # type: ignore[arg-type]
+
+    def record_step(
+        self,
+        episode_id: int,
+        h: int,
+        state: str,
+        action: str,
+        next_state: str,
+        reward: float,
+        policy: str,
+        t: float,
+    ) -> None:
+        """Record the transition taken at step ``h`` (committed and fsynced at once)."""
+        episode_id, h = _count("episode_id", episode_id), _count("h", h)
+        row = (
+            episode_id,
+            h,
+            _text("state", state),
+            _text("action", action),
+            _text("next_state", next_state),
+            _number("reward", reward),
+            _name("policy", policy),
+            _number("t", t),
+        )
+        with self._transaction() as conn:
+            self._require_open(conn, episode_id)
+            if conn.execute(
+                "SELECT 1 FROM steps WHERE episode_id = ? AND h = ?", (episode_id, h)
+            ).fetchone():
+                raise StoreError(f"{self._path}: episode {episode_id} already has step h={h}")
+            conn.execute(
+                "INSERT INTO steps (episode_id, h, state, action, next_state, reward, policy, t)"
+                " VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
+                row,
+            )
+
+    def record_action_engagement(
+        self,
+        episode_id: int,
+        action: str,
+        place: str,
+        started_at: float,
+        ended_at: float,
+        mean: float | None,
+        count: int,
+        level: str | None,
+    ) -> int:
+        """Record the engagement measured during one action; returns its ``seq`` in the episode."""
+        episode_id = _count("episode_id", episode_id)
+        action, place = _text("action", action), _text("place", place)
+        started, ended = _number("started_at", started_at), _number("ended_at", ended_at)
+        count = _count("count", count)
+        if count == 0:
+            if mean is not None or level is not None:
+                raise ValueError("mean and level must be None when count is 0 (no samples)")
+            mean_value: float | None = None
+        else:
+            if mean is None:
+                raise ValueError(f"mean is required when count is {count}")
+            mean_value = _number("mean", mean)
+        if level is not None and level not in schema.LEVELS:
+            raise ValueError(f"level must be one of {schema.LEVELS} or None, got {level!r}")
+        with self._transaction() as conn:
+            self._require_open(conn, episode_id)
+            seq = conn.execute(
+                "SELECT coalesce(max(seq) + 1, 0) FROM action_engagement WHERE episode_id = ?",
+                (episode_id,),
+            ).fetchone()[0]
+            conn.execute(
+                "INSERT INTO action_engagement"
+                " (episode_id, seq, action, place, started_at, ended_at, mean, count, level)"
+                " VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                (episode_id, seq, action, place, started, ended, mean_value, count, level),
+            )
+            return int(seq)
+
+    def end_episode(self, episode_id: int, outcome: str, ended_at: float) -> None:
+        """Close an episode with its outcome (e.g. 'goal', 'stopped'); it must still be open."""
+        episode_id = _count("episode_id", episode_id)
+        outcome = _name("outcome", outcome)
+        ended = _number("ended_at", ended_at)
+        with self._transaction() as conn:
+            self._require_open(conn, episode_id)
+            conn.execute(
+                "UPDATE episodes SET outcome = ?, ended_at = ? WHERE id = ?",
+                (outcome, ended, episode_id),
+            )
+
+    def mark_aborted(self) -> tuple[int, ...]:
+        """Mark ``aborted`` every open episode whose writer is gone; returns their ids.
+
+        ``ended_at`` becomes the last time recorded in the episode (its latest
+        step or engagement record, else its start): when it was last known alive.
+        Runs on every writer open; callable again, e.g. by a long-lived service.
+        """
+        with self._transaction() as conn:
+            stale = [
+                int(episode_id)
+                for episode_id, writer in conn.execute(
+                    "SELECT id, writer FROM episodes WHERE outcome IS NULL ORDER BY id"
+                ).fetchall()
+                if not _writer_alive(writer)
+            ]
+            for episode_id in stale:
+                conn.execute(
+                    """UPDATE episodes SET outcome = ?, ended_at = max(
+                           started_at,
+                           coalesce((SELECT max(t) FROM steps WHERE episode_id = ?), started_at),
+                           coalesce((SELECT max(ended_at) FROM action_engagement
+                                     WHERE episode_id = ?), started_at))
+                       WHERE id = ?""",
+                    (ABORTED, episode_id, episode_id, episode_id),
+                )
+            return tuple(stale)
+
+    # -- settings
+
+    def set_setting(self, key: str, value: Any) -> None:
+        """Store a JSON value under ``key`` (e.g. the model's sigma or H), replacing any."""
+        key = _name("key", key)
+        encoded = _json(f"setting {key!r}", value)
+        with self._transaction() as conn:
+            conn.execute(
+                "INSERT OR REPLACE INTO settings (key, value) VALUES (?, ?)",
+                (key, encoded),
+            )
+
+    def get_setting(self, key: str, default: Any = None) -> Any:
+        """The value stored under ``key``, or ``default`` when there is none."""
+        rows = self._query("SELECT value FROM settings WHERE key = ?", (_text("key", key),))
+        return json.loads(rows[0][0]) if rows else default
+
+    def settings(self) -> dict[str, Any]:
+        """All settings as a dict."""
+        return {k: json.loads(v) for k, v in self._query("SELECT key, value FROM settings ORDER BY key")}
+
+    # -- reading
+
+    @staticmethod
+    def _episode_filter(
+        plan: str | None, policy: str | None, completed_only: bool
+    ) -> tuple[str, tuple[Any, ...]]:
+        """WHERE clause (on alias ``e``) and parameters for the episode filters."""
+        clauses, params = ["1"], []
+        if plan is not None:
+            clauses.append("e.plan = ?")
+            params.append(plan)
+        if policy is not None:
+            clauses.append("e.policy = ?")
+            params.append(policy)
+        if completed_only:
+            clauses.append("e.outcome IS NOT NULL AND e.outcome != ?")
+            params.append(ABORTED)
+        return " AND ".join(clauses), tuple(params)
+
+    def episodes(
+        self, plan: str | None = None, policy: str | None = None, completed_only: bool = False
+    ) -> list[Episode]:
+        """Episodes in id order; ``completed_only`` keeps those ended by ``end_episode``."""
+        where, params = self._episode_filter(plan, policy, completed_only)
+        rows = self._query(
+            "SELECT e.id, e.plan, e.policy, e.started_at, e.ended_at, e.outcome, e.meta"
+            f" FROM episodes AS e WHERE {where} ORDER BY e.id",
+            params,
+        )
+        return [Episode(*row[:6], meta=json.loads(row[6])) for row in rows]
+
+    def episode(self, episode_id: int) -> Episode:
+        """One episode by id (StoreError if there is none)."""
+        rows = self._query(
+            "SELECT id, plan, policy, started_at, ended_at, outcome, meta FROM episodes WHERE id = ?",
+            (_count("episode_id", episode_id),),
+        )
+        if not rows:
+            raise StoreError(f"{self._path}: no episode {episode_id}")
+        return Episode(*rows[0][:6], meta=json.loads(rows[0][6]))
+
+    def count_episodes(
+        self, plan: str | None = None, policy: str | None = None, completed_only: bool = False
+    ) -> int:
+        """Number of episodes matching the same filters as ``episodes``."""
+        where, params = self._episode_filter(plan, policy, completed_only)
+        return int(self._query(f"SELECT count(*) FROM episodes AS e WHERE {where}", params)[0][0])
+
+    def _paged(
+        self, columns: str, table: str, where: str, params: tuple[Any, ...], key: tuple[str, str]
+    ) -> Iterator[tuple[Any, ...]]:
+        """Rows of ``table`` in ``key`` order, fetched in batches.
+
+        Each batch is one short query, so iterating never holds a read
+        transaction open (which would stop WAL checkpoints) nor all rows in memory.
+        """
+        first, second = key
+        last: tuple[Any, Any] | None = None
+        while True:
+            after, extra = "", ()
+            if last is not None:
+                after = f" AND ({first} > ? OR ({first} = ? AND {second} > ?))"
+                extra = (last[0], last[0], last[1])
+            rows = self._query(
+                f"SELECT {columns}, {first}, {second} FROM {table} WHERE {where}{after}"
+                f" ORDER BY {first}, {second} LIMIT {_BATCH}",
+                params + extra,
+            )
+            for row in rows:
+                yield row[:-2]
+            if len(rows) < _BATCH:
+                return
+            last = rows[-1][-2:]
+
+    def steps(self, episode_id: int | None = None) -> Iterator[Step]:
+        """Steps of one episode, or of all, in (episode, h) order."""
+        where, params = _by_episode("s", episode_id)
+        columns = "s.episode_id, s.h, s.state, s.action, s.next_state, s.reward, s.policy, s.t"
+        for row in self._paged(columns, "steps AS s", where, params, ("s.episode_id", "s.h")):
+            yield Step(*row)
+
+    def transitions(
+        self, plan: str | None = None, policy: str | None = None, completed_only: bool = False
+    ) -> Iterator[Transition]:
+        """(h, state, action, reward, next_state) of every step, for rebuilding a learner.
+
+        Aborted episodes are included by default: their steps were observed
+        all the same. ``plan``/``policy``/``completed_only`` filter by episode.
+        """
+        where, params = self._episode_filter(plan, policy, completed_only)
+        for row in self._paged(
+            "s.h, s.state, s.action, s.reward, s.next_state",
+            "steps AS s JOIN episodes AS e ON e.id = s.episode_id",
+            where,
+            params,
+            ("s.episode_id", "s.h"),
+        ):
+            yield Transition(*row)
+
+    def action_engagement(self, episode_id: int | None = None) -> Iterator[ActionEngagement]:
+        """Engagement records of one episode, or of all, in (episode, seq) order."""
+        where, params = _by_episode("a", episode_id)
+        columns = (
+            "a.episode_id, a.seq, a.action, a.place, a.started_at, a.ended_at, a.mean, a.count, a.level"
+        )
+        key = ("a.episode_id", "a.seq")
+        for row in self._paged(columns, "action_engagement AS a", where, params, key):
+            yield ActionEngagement(*row)
+
+    # -- export and maintenance
+
+    def export_csv(self, out_dir: str | os.PathLike[str]) -> list[Path]:
+        """Write one CSV per table (header row; NULL as empty) and return their paths.
+
+        All tables come from one read snapshot, so they agree even while a
+        writer appends. Each file is written aside and renamed into place.
+        """
+        out = Path(out_dir)
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise StoreError(f"{out}: cannot create export folder: {exc}") from exc
+        written: list[Path] = []
+        with self._lock:
+            conn = self._live()
+            try:
+                conn.execute("BEGIN")  # deferred: a read snapshot, takes no write lock
+                for table, columns in schema.TABLE_COLUMNS.items():
+                    written.append(self._export_table(conn, out, table, columns))
+            except sqlite3.Error as exc:
+                raise StoreError(f"{self._path}: export failed: {exc}") from exc
+            finally:
+                if conn.in_transaction:
+                    conn.execute("COMMIT")
+        return written
+
+    def _export_table(
+        self, conn: sqlite3.Connection, out: Path, table: str, columns: tuple[str, ...]
+    ) -> Path:
+        """Stream one table into ``out/<table>.csv``."""
+        target = out / f"{table}.csv"
+        partial = out / f".{table}.csv.partial"
+        order = schema.TABLE_ORDER[table]
+        cursor = conn.execute(f"SELECT {', '.join(columns)} FROM {table} ORDER BY {order}")
+        try:
+            with partial.open("w", newline="", encoding="utf-8") as fh:
+                writer = csv.writer(fh)
+                writer.writerow(columns)
+                while batch := cursor.fetchmany(_BATCH):
+                    writer.writerows(batch)
+            partial.replace(target)
+        except OSError as exc:
+            partial.unlink(missing_ok=True)
+            raise StoreError(f"{target}: cannot write export: {exc}") from exc
+        return target
+
+    def check(self) -> list[str]:
+        """SQLite's quick integrity check: an empty list when the file is sound."""
+        problems = [row[0] for row in self._query("PRAGMA quick_check")]
+        return [] if problems == ["ok"] else problems
+
+    def backup(self, dest: str | os.PathLike[str]) -> Path:
+        """Copy the store to ``dest`` consistently, even while it is being written.
+
+        Copying the .db file by hand can miss commits still in its -wal file.
+        """
+        target = Path(dest)
+        with self._lock:
+            conn = self._live()
+            try:
+                copy = sqlite3.connect(target)
+                try:
+                    conn.backup(copy)
+                finally:
+                    copy.close()
+            except sqlite3.Error as exc:
+                raise StoreError(f"{self._path}: backup to {target} failed: {exc}") from exc
+        return target
