@@ -9,6 +9,8 @@ STAMP  := $(VENV)/.installed
 .PHONY: demo test install bench clean
 
 $(STAMP): pyproject.toml
+	# Graphviz draws plans (pnpy render); installed with apt when missing and we are root.
+	command -v dot >/dev/null || { [ "$$(id -u)" = 0 ] && (apt-get update -qq && apt-get install -y -qq graphviz >/dev/null) || echo "warning: Graphviz (dot) is missing: pnpy render will only write .dot files"; }
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
 	# The CPU build of torch first: a plain torch requirement would pull a CUDA build.

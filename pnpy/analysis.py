@@ -64,8 +64,8 @@ def find_choice_points(plan: Plan, reach: Reachability) -> list[ChoicePoint]:
     inputs = [frozenset(p for p, _ in net.inputs(t)) for t in range(net.n_transitions)]
     found: dict[tuple[int, ...], tuple[set[int], int]] = {}
     exclusive_cache: dict[tuple[int, int], bool] = {}
-    for marking in reach.markings:
-        enabled = net.enabled(marking)
+    for i in range(reach.n_expanded):
+        enabled = reach.enabled(i)
         if len(enabled) < 2:
             continue
         for a, b in itertools.combinations(enabled, 2):

@@ -2,8 +2,8 @@
 
 `PetriNet` is the structure (places, transitions, arcs) built once by a loader. `TokenGame`
 plays it: it owns one marking and keeps the set of enabled transitions up to date
-incrementally, re-checking after each firing only the transitions that read a place whose
-count changed. Places and transitions are identified by string ids in the API and by their
+incrementally, counting each transition's unmet arc conditions and, after each firing,
+updating only the conditions whose threshold a changed place count crossed. Places and transitions are identified by string ids in the API and by their
 integer index (document order) inside; the index order is the order conflicts are resolved in.
 """
 
@@ -201,6 +201,18 @@ class _Index:
                 aff.update(readers[p])
             self.affected.append(tuple(sorted(aff)))
         self.sources: tuple[int, ...] = tuple(t for t in range(n_t) if not self.pre[t] and not self.inhib[t])
+        # The enabling conditions that read each place, as (weight w, transition, sign), sorted by
+        # w; sign -1 for an input arc, +1 for an inhibitor arc: when the count rises past w the
+        # transition's number of unmet conditions changes by `sign` (by -sign when it falls back).
+        # TokenGame keeps those numbers and, after a firing, visits only the changed places'
+        # conditions, stopping at the first w above both counts.
+        conds: list[list[tuple[int, int, int]]] = [[] for _ in range(n_p)]
+        for t in range(n_t):
+            for p, w in self.pre[t]:
+                conds[p].append((w, t, -1))
+            for p, w in self.inhib[t]:
+                conds[p].append((w, t, 1))
+        self.conditions: list[tuple[tuple[int, int, int], ...]] = [tuple(sorted(c)) for c in conds]
 
     def enabled(self, m: Sequence[int], t: int) -> bool:
         for p, w in self.pre[t]:
@@ -213,28 +225,43 @@ class _Index:
 
 
 class TokenGame:
-    """One marking of a net and its enabled set, kept up to date incrementally."""
+    """One marking of a net and its enabled set, kept up to date incrementally.
+
+    For each transition it counts the enabling conditions (input arcs with enough tokens,
+    inhibitor arcs with few enough) that are not met; a firing only visits the conditions on
+    the places whose count changed, and only those whose threshold the count crossed change a
+    counter. A transition is enabled exactly when its counter is zero.
+    """
 
     def __init__(self, net: PetriNet, marking: Iterable[int] | None = None) -> None:
         self.net = net
         self._idx = net.index
-        self.marking: list[int] = list(net.initial if marking is None else marking)
-        if len(self.marking) != net.n_places:
-            raise NetError(f"marking has {len(self.marking)} entries, the net has {net.n_places} places")
+        self._delta = self._idx.delta
+        self._conditions = self._idx.conditions
+        self.marking: list[int] = []
+        self._missing: list[int] = []
         self._enabled: set[int] = set()
         self._sorted: list[int] | None = None
-        self.reset(self.marking)
+        self.reset(marking)
 
     def reset(self, marking: Iterable[int] | None = None) -> None:
         """Set a new marking (the initial one by default) and recompute the enabled set."""
-        self.marking = list(self.net.initial if marking is None else marking)
-        check = self._idx.enabled
-        m = self.marking
-        self._enabled = {t for t in range(self.net.n_transitions) if check(m, t)}
+        m = list(self.net.initial if marking is None else marking)
+        if len(m) != self.net.n_places:
+            raise NetError(f"marking has {len(m)} entries, the net has {self.net.n_places} places")
+        if any(x < 0 for x in m):
+            raise NetError("a marking cannot hold a negative count")
+        idx = self._idx
+        missing = [0] * self.net.n_transitions
+        for t in range(self.net.n_transitions):
+            missing[t] = sum(1 for p, w in idx.pre[t] if m[p] < w) + sum(1 for p, w in idx.inhib[t] if m[p] >= w)
+        self.marking = m
+        self._missing = missing
+        self._enabled = {t for t, k in enumerate(missing) if k == 0}
         self._sorted = None
 
     def enabled(self) -> list[int]:
-        """Enabled transitions in index order."""
+        """Enabled transitions in index order (do not modify the list)."""
         if self._sorted is None:
             self._sorted = sorted(self._enabled)
         return self._sorted
@@ -247,31 +274,62 @@ class TokenGame:
         if t not in self._enabled:
             raise NotEnabled(f"transition {self.net.transition_ids[t]!r} is not enabled")
         m = self.marking
-        idx = self._idx
-        for p, v in idx.delta[t]:
-            m[p] += v
-        check = idx.enabled
+        missing = self._missing
         enabled = self._enabled
-        for u in idx.affected[t]:
-            if check(m, u):
-                enabled.add(u)
+        conditions = self._conditions
+        for p, v in self._delta[t]:
+            old = m[p]
+            new = old + v
+            m[p] = new
+            # The body of _crossed(p, old, new), inlined: this is the executor's hot loop.
+            if v > 0:
+                for w, u, s in conditions[p]:
+                    if w > new:
+                        break
+                    if w > old:
+                        k = missing[u]
+                        missing[u] = k + s
+                        if k == 0:
+                            enabled.discard(u)
+                        elif k + s == 0:
+                            enabled.add(u)
             else:
-                enabled.discard(u)
+                for w, u, s in conditions[p]:
+                    if w > old:
+                        break
+                    if w > new:
+                        k = missing[u]
+                        missing[u] = k - s
+                        if k == 0:
+                            enabled.discard(u)
+                        elif k == s:
+                            enabled.add(u)
         self._sorted = None
 
     def add_tokens(self, place: int, count: int) -> None:
         """Change one place's count by `count` (used by sub-plan resets and tests)."""
         m = self.marking
-        if m[place] + count < 0:
+        old = m[place]
+        if old + count < 0:
             raise NetError(f"place {self.net.place_ids[place]!r} would hold a negative count")
-        m[place] += count
-        check = self._idx.enabled
-        for u in self._idx.readers[place]:
-            if check(m, u):
-                self._enabled.add(u)
-            else:
-                self._enabled.discard(u)
+        m[place] = old + count
+        self._crossed(place, old, old + count)
         self._sorted = None
+
+    def _crossed(self, p: int, old: int, new: int) -> None:
+        """Update the unmet-condition counts after place `p` went from `old` to `new` tokens."""
+        lo, hi, sign = (old, new, 1) if new > old else (new, old, -1)
+        missing = self._missing
+        for w, u, s in self._conditions[p]:
+            if w > hi:
+                break
+            if w > lo:
+                k = missing[u]
+                missing[u] = k + sign * s
+                if k == 0:
+                    self._enabled.discard(u)
+                elif missing[u] == 0:
+                    self._enabled.add(u)
 
     def snapshot(self) -> Marking:
         return tuple(self.marking)
