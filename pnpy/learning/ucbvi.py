@@ -1,0 +1,423 @@
+"""Plan-independent tabular UCBVI (Algorithms 1 and 2 of the paper) on a sparse, stage-dependent model.
+
+The agent knows nothing of Petri nets: states and actions are integer ids, and the caller passes the
+allowed set C_s at every decision. Only visited (h, s, a) triples are stored; a pair never tried has a
+closed-form Q (0 by default, as in the paper, or H-h with ``optimistic_init``), so backward induction
+runs over the visited pairs only, vectorised per stage with numpy.
+
+Stage convention: the API counts stages h = 0..H-1 (the paper counts 1..H). ``H - h`` is the number of
+steps left including the current one, i.e. the largest return reachable from stage h with rewards in
+[0, 1]; it is used for the value cap, the bonus cap, the bonus numerator and the optimistic value.
+"""
+
+from __future__ import annotations
+
+import math
+import operator
+import random
+from collections.abc import Callable, Iterable, Sequence
+from typing import Any, Union
+
+import numpy as np
+
+RewardFn = Callable[[int, int, int], float]
+Transition = Sequence[Any]
+
+
+class _GrowArray:
+    """A 1-D numpy array with amortised O(1) append, so counts can be updated in place."""
+
+    __slots__ = ("data", "size")
+
+    def __init__(self, dtype: Any) -> None:
+        self.data: np.ndarray = np.zeros(16, dtype=dtype)
+        self.size: int = 0
+
+    def append(self, value: float) -> int:
+        """Append one value and return its index."""
+        if self.size == len(self.data):
+            self.data = np.concatenate([self.data, np.zeros_like(self.data)])
+        self.data[self.size] = value
+        self.size += 1
+        return self.size - 1
+
+    def view(self) -> np.ndarray:
+        """The filled part (a view, not a copy)."""
+        return self.data[: self.size]
+
+
+class _Stage:
+    """The counts of one stage h: visited pairs (s, a) and, per pair, the successors seen."""
+
+    __slots__ = (
+        "pair_index",
+        "pair_state",
+        "pair_action",
+        "pair_count",
+        "pair_reward",
+        "entry_index",
+        "entry_pair",
+        "entry_next",
+        "entry_count",
+        "q",
+    )
+
+    def __init__(self) -> None:
+        self.pair_index: dict[int, int] = {}  # s * n_actions + a -> local pair id
+        self.pair_state = _GrowArray(np.int64)  # compact state index of each pair
+        self.pair_action = _GrowArray(np.int64)
+        self.pair_count = _GrowArray(np.float64)  # N_h(s, a, .)
+        self.pair_reward = _GrowArray(np.float64)  # sum of observed rewards, or the known reward
+        self.entry_index: dict[int, int] = {}  # pair id * n_states + s' -> entry id
+        self.entry_pair = _GrowArray(np.int64)
+        self.entry_next = _GrowArray(np.int64)  # compact state index of s'
+        self.entry_count = _GrowArray(np.float64)  # N_h(s, a, s')
+        self.q: np.ndarray = np.zeros(0)  # Q_h of each pair at the last optimisation
+
+
+class UCBVI:
+    """Episodic UCBVI with the paper's bonus, stage-dependent counts and constrained action sets.
+
+    ``act`` follows the policy of the last optimisation (argmax over ``allowed`` of the optimistic Q,
+    ties broken uniformly at random with the seeded RNG); ``observe`` adds one step to the counts;
+    ``end_episode`` recomputes Q and V backward from the counts (Algorithm 1's policy optimisation).
+    """
+
+    def __init__(
+        self,
+        n_states: int,
+        n_actions: int,
+        horizon: int,
+        sigma: float = 20.0,
+        seed: int | None = 0,
+        optimistic_init: bool = False,
+        reward: Union[str, RewardFn] = "observed",
+    ) -> None:
+        self.n_states = _positive_int(n_states, "n_states")
+        self.n_actions = _positive_int(n_actions, "n_actions")
+        self.horizon = _positive_int(horizon, "horizon")
+        if not (isinstance(sigma, (int, float)) and math.isfinite(sigma) and sigma > 0):
+            raise ValueError(f"sigma must be a finite number > 0, got {sigma!r}")
+        self.sigma = float(sigma)
+        self.optimistic_init = bool(optimistic_init)
+        if isinstance(reward, str):
+            if reward != "observed":
+                raise ValueError(f"reward must be 'observed' or a callable (h, s, a) -> [0, 1], got {reward!r}")
+            self._reward_fn: RewardFn | None = None
+        elif callable(reward):
+            self._reward_fn = reward
+        else:
+            raise ValueError(f"reward must be 'observed' or a callable (h, s, a) -> [0, 1], got {reward!r}")
+        self._rng = random.Random(seed)
+        H = self.horizon
+        self._stages = [_Stage() for _ in range(H)]
+        self._cap = [float(H - h) for h in range(H)]
+        # Q of a pair never tried at stage h.
+        self._unseen_q = [self._cap[h] if self.optimistic_init else 0.0 for h in range(H)]
+        # Compact state indexing: only states seen (as s or s') get a slot in the V arrays.
+        self._compact: dict[int, int] = {}
+        self._terminal = _GrowArray(np.bool_)
+        # C_s as last passed to act (optimistic mode only); unknown C_s means "all actions".
+        self._allowed: dict[int, frozenset[int]] = {}
+        self._allowed_rows = np.ones((16, self.n_actions), dtype=bool)
+        self._allowed_size = _GrowArray(np.float64)
+        self._v: list[np.ndarray] = [np.zeros(0) for _ in range(H + 1)]  # V_0..V_H (V_H = 0)
+        self._dirty_from = -1  # highest stage whose Q may be stale; -1: nothing to do
+        self._visited: set[int] = set()  # s * n_actions + a, any stage
+        self.n_observations = 0
+        self._version = 0
+        self._greedy_version = -1
+        self._greedy_q: list[np.ndarray] = [np.zeros(0) for _ in range(H)]
+
+    # ---- acting -----------------------------------------------------------------------------------
+
+    def act(self, h: int, s: int, allowed: Sequence[int]) -> int:
+        """The action of the current (optimistic) policy at stage h in state s, chosen in ``allowed``."""
+        h = self._check_h(h)
+        s = self._check_state(s, "s")
+        actions = self._check_allowed(allowed)
+        if self.optimistic_init:
+            self._record_allowed(s, actions)
+        stage = self._stages[h]
+        q, unseen, base = stage.q, self._unseen_q[h], s * self.n_actions
+        n_q = len(q)
+        best = -math.inf
+        ties: list[int] = []
+        for a in actions:
+            lp = stage.pair_index.get(base + a)
+            value = float(q[lp]) if lp is not None and lp < n_q else unseen
+            if value > best:
+                best, ties = value, [a]
+            elif value == best:
+                ties.append(a)
+        return ties[0] if len(ties) == 1 else ties[self._rng.randrange(len(ties))]
+
+    def greedy(self, h: int, s: int, allowed: Sequence[int]) -> int:
+        """argmax over ``allowed`` of the learned model's Q without bonus (ties: lowest action id).
+
+        Pairs never tried count as 0 whatever ``optimistic_init``; no RNG is used, so a verification
+        phase is reproducible and does not perturb the exploration policy's random stream.
+        """
+        h = self._check_h(h)
+        s = self._check_state(s, "s")
+        actions = self._check_allowed(allowed)
+        self._update_greedy()
+        stage, q = self._stages[h], self._greedy_q[h]
+        base = s * self.n_actions
+        best_a, best = -1, -math.inf
+        for a in sorted(actions):
+            lp = stage.pair_index.get(base + a)
+            value = float(q[lp]) if lp is not None and lp < len(q) else 0.0
+            if value > best:
+                best_a, best = a, value
+        return best_a
+
+    def q_values(self, h: int, s: int) -> dict[int, float]:
+        """Q_h(s, a) with bonus for every action, as used by ``act`` (values of the last optimisation)."""
+        h = self._check_h(h)
+        s = self._check_state(s, "s")
+        stage, q = self._stages[h], self._stages[h].q
+        out: dict[int, float] = {}
+        for a in range(self.n_actions):
+            lp = stage.pair_index.get(s * self.n_actions + a)
+            out[a] = float(q[lp]) if lp is not None and lp < len(q) else self._unseen_q[h]
+        return out
+
+    # ---- learning ---------------------------------------------------------------------------------
+
+    def observe(self, h: int, s: int, a: int, r: float, s_next: int, terminal: bool = False) -> None:
+        """Add one step to the counts: at stage h, action a in s gave reward r and led to s_next.
+
+        ``r`` is the reward of this step, in [0, 1], drawn by the caller (in the paper, from
+        U(bin) of the engagement level of the state reached). ``terminal=True`` marks ``s_next`` as
+        a state where episodes end: its value is 0 at every stage (matters with ``optimistic_init``,
+        where a never-acted state would otherwise be worth H-h). The policy changes only at
+        ``end_episode``.
+        """
+        h = self._check_h(h)
+        s = self._check_state(s, "s")
+        a = self._check_action(a)
+        s_next = self._check_state(s_next, "s_next")
+        r = _check_reward(r)
+        stage = self._stages[h]
+        key = s * self.n_actions + a
+        lp = stage.pair_index.get(key)
+        if lp is None:
+            lp = len(stage.pair_index)
+            stage.pair_index[key] = lp
+            stage.pair_state.append(self._index_of(s))
+            stage.pair_action.append(a)
+            stage.pair_count.append(0.0)
+            stage.pair_reward.append(0.0 if self._reward_fn is None else self._known_reward(h, s, a))
+        stage.pair_count.data[lp] += 1.0
+        if self._reward_fn is None:
+            stage.pair_reward.data[lp] += r
+        entry_key = lp * self.n_states + s_next
+        le = stage.entry_index.get(entry_key)
+        if le is None:
+            le = len(stage.entry_index)
+            stage.entry_index[entry_key] = le
+            stage.entry_pair.append(lp)
+            stage.entry_next.append(self._index_of(s_next))
+            stage.entry_count.append(0.0)
+        stage.entry_count.data[le] += 1.0
+        if terminal:
+            idx = self._compact[s_next]
+            if not self._terminal.data[idx]:
+                self._terminal.data[idx] = True
+                self._dirty_from = self.horizon - 1
+        self._visited.add(key)
+        self.n_observations += 1
+        self._dirty_from = max(self._dirty_from, h)
+        self._version += 1
+
+    def end_episode(self) -> None:
+        """Policy optimisation of Algorithm 1: backward induction over the visited pairs."""
+        self._optimise()
+
+    def warm_start(self, transitions: Iterable[Transition]) -> None:
+        """Observe earlier episodes' steps (h, s, a, r, s_next[, terminal]), then optimise once."""
+        for i, t in enumerate(transitions):
+            if len(t) not in (5, 6):
+                raise ValueError(f"transition {i} must be (h, s, a, r, s_next[, terminal]), got {t!r}")
+            self.observe(*t)
+        self._optimise()
+
+    def visited_pairs(self) -> set[tuple[int, int]]:
+        """The (s, a) pairs observed at least once, at any stage."""
+        return {divmod(k, self.n_actions) for k in self._visited}
+
+    @property
+    def n_visited_pairs(self) -> int:
+        """How many distinct (s, a) pairs were observed, at any stage."""
+        return len(self._visited)
+
+    # ---- backward induction -------------------------------------------------------------------------
+
+    def _optimise(self) -> None:
+        """Recompute Q and V of the stages that may have changed (dirty_from down to 0)."""
+        top = self._dirty_from
+        if top < 0:
+            return
+        n = self._terminal.size
+        terminal = self._terminal.view()
+        H = self.horizon
+        # V_{top+1} is reused; pad it for the states that appeared since it was computed.
+        self._v[top + 1] = self._pad(self._v[top + 1], top + 1, n, terminal)
+        for h in range(top, -1, -1):
+            stage = self._stages[h]
+            stage.q, best = self._stage_q(stage, h, self._v[h + 1], n, bonus=True)
+            cap = self._cap[h]
+            if self.optimistic_init:
+                complete = self._complete_states(stage, n)
+                v = np.where(complete, np.minimum(best, cap), cap)
+            else:
+                v = np.minimum(np.maximum(best, 0.0), cap)
+            v[terminal] = 0.0
+            self._v[h] = v
+        self._v[H] = np.zeros(n)
+        self._dirty_from = -1
+
+    def _update_greedy(self) -> None:
+        """Recompute the bonus-free Q (unseen pairs worth 0) if the counts changed since last time."""
+        if self._greedy_version == self._version:
+            return
+        n = self._terminal.size
+        terminal = self._terminal.view()
+        v_next = np.zeros(n)
+        for h in range(self.horizon - 1, -1, -1):
+            q, best = self._stage_q(self._stages[h], h, v_next, n, bonus=False)
+            self._greedy_q[h] = q
+            v_next = np.minimum(np.maximum(best, 0.0), self._cap[h])
+            v_next[terminal] = 0.0
+        self._greedy_version = self._version
+
+    def _stage_q(
+        self, stage: _Stage, h: int, v_next: np.ndarray, n_states_seen: int, bonus: bool
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Q_h of every visited pair of this stage, and max_a Q_h(s, a) per state (-inf if none)."""
+        n_pairs = stage.pair_count.size
+        best = np.full(n_states_seen, -np.inf)
+        if n_pairs == 0:
+            return np.zeros(0), best
+        counts = stage.pair_count.view()
+        weighted = stage.entry_count.view() * v_next[stage.entry_next.view()]
+        q = np.bincount(stage.entry_pair.view(), weights=weighted, minlength=n_pairs) / counts
+        if self._reward_fn is None:
+            q += stage.pair_reward.view() / counts
+        else:
+            q += stage.pair_reward.view()
+        if bonus:
+            cap = self._cap[h]
+            q += np.minimum(np.sqrt(1.0 / counts) + cap / (self.sigma * counts), cap)
+        np.maximum.at(best, stage.pair_state.view(), q)
+        return q, best
+
+    def _complete_states(self, stage: _Stage, n_states_seen: int) -> np.ndarray:
+        """Per state: has every action of C_s been tried at this stage? (optimistic mode)."""
+        states = stage.pair_state.view()
+        in_allowed = self._allowed_rows[states, stage.pair_action.view()]
+        tried = np.bincount(states, weights=in_allowed, minlength=n_states_seen)
+        return tried >= self._allowed_size.view()
+
+    def _pad(self, v: np.ndarray, h: int, n: int, terminal: np.ndarray) -> np.ndarray:
+        """Extend V_h with the closed-form value of states it has no entry for (no pair at stage h)."""
+        if len(v) >= n:
+            return v
+        fill = self._cap[h] if (self.optimistic_init and h < self.horizon) else 0.0
+        extra = np.full(n - len(v), fill)
+        extra[terminal[len(v) :]] = 0.0
+        return np.concatenate([v, extra])
+
+    # ---- bookkeeping --------------------------------------------------------------------------------
+
+    def _index_of(self, s: int) -> int:
+        """Compact index of state s, allocated on first sight."""
+        idx = self._compact.get(s)
+        if idx is None:
+            idx = len(self._compact)
+            self._compact[s] = idx
+            self._terminal.append(False)
+            self._allowed_size.append(float(self.n_actions))
+            if idx == len(self._allowed_rows):
+                self._allowed_rows = np.concatenate([self._allowed_rows, np.ones_like(self._allowed_rows)])
+        return idx
+
+    def _record_allowed(self, s: int, actions: list[int]) -> None:
+        """Remember C_s (optimistic mode: V_h(s) = H-h while an allowed action is untried)."""
+        fs = frozenset(actions)
+        if self._allowed.get(s) == fs:
+            return
+        self._allowed[s] = fs
+        idx = self._index_of(s)
+        row = np.zeros(self.n_actions, dtype=bool)
+        row[list(fs)] = True
+        self._allowed_rows[idx] = row
+        self._allowed_size.data[idx] = float(len(fs))
+        self._dirty_from = self.horizon - 1
+
+    def _known_reward(self, h: int, s: int, a: int) -> float:
+        """The custom reward of (h, s, a), checked to lie in [0, 1]."""
+        assert self._reward_fn is not None
+        value = self._reward_fn(h, s, a)
+        try:
+            return _check_reward(value)
+        except ValueError as exc:
+            raise ValueError(f"custom reward({h}, {s}, {a}): {exc}") from None
+
+    def _check_h(self, h: int) -> int:
+        return _bounded_int(h, self.horizon, "h")
+
+    def _check_state(self, s: int, name: str) -> int:
+        return _bounded_int(s, self.n_states, name)
+
+    def _check_action(self, a: int) -> int:
+        return _bounded_int(a, self.n_actions, "a")
+
+    def _check_allowed(self, allowed: Sequence[int]) -> list[int]:
+        """The allowed actions, validated and de-duplicated (first occurrence order kept)."""
+        if allowed is None or len(allowed) == 0:
+            raise ValueError("allowed must be a non-empty collection of action ids")
+        out: list[int] = []
+        for a in allowed:
+            try:
+                a = operator.index(a)
+            except TypeError:
+                raise ValueError(f"allowed must hold integer action ids, got {a!r}") from None
+            if not 0 <= a < self.n_actions:
+                raise ValueError(f"allowed action {a} is not in 0..{self.n_actions - 1}")
+            out.append(a)
+        return list(dict.fromkeys(out)) if len(out) > 1 else out
+
+
+def _bounded_int(x: Any, bound: int, name: str) -> int:
+    """x as an int in 0..bound-1, or a ValueError naming the argument."""
+    try:
+        i = operator.index(x)
+    except TypeError:
+        raise ValueError(f"{name} must be an integer in 0..{bound - 1}, got {x!r}") from None
+    if not 0 <= i < bound:
+        raise ValueError(f"{name} must be in 0..{bound - 1}, got {i}")
+    return i
+
+
+def _positive_int(x: Any, name: str) -> int:
+    """x as an int >= 1, or a ValueError."""
+    try:
+        i = operator.index(x)
+    except TypeError:
+        raise ValueError(f"{name} must be an integer >= 1, got {x!r}") from None
+    if i < 1:
+        raise ValueError(f"{name} must be >= 1, got {i}")
+    return i
+
+
+def _check_reward(r: Any) -> float:
+    """r as a float in [0, 1], or a ValueError."""
+    try:
+        value = float(r)
+    except (TypeError, ValueError):
+        raise ValueError(f"reward must be a number in [0, 1], got {r!r}") from None
+    if not 0.0 <= value <= 1.0:  # also rejects NaN
+        raise ValueError(f"reward must be in [0, 1], got {r!r}")
+    return value
