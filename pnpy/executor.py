@@ -170,6 +170,7 @@ class Executor:
         self._cache.clear()
         self._step_executables()
         self._fire(self._fireable())
+        self._release_unmarked()
         self._check_end()
         return self.status
 
@@ -252,6 +253,19 @@ class Executor:
                 group.insert(0, pick)
             ordered.extend(group)
         return ordered
+
+    def _release_unmarked(self) -> None:
+        """Interrupt executables whose action place lost its token without a call on them
+        (e.g. PNPgen's timer places, consumed by an interrupt of the timed action).
+
+        Such an action can no longer be ended by the net; it is told to stop (a robot goal is
+        cancelled) and reported as `release`, which is not one of PNP's trace events.
+        """
+        marking = self.game.marking
+        for place in [p for p in self.running if marking[p] == 0]:
+            ex = self.running.pop(place)
+            self._call(ex, "interrupt", place)
+            self._emit_action("release", ex.name, place)
 
     def _check_end(self) -> None:
         marking = self.game.marking

@@ -102,3 +102,16 @@ def attach_subplans(plan: Plan, path: Path, stack: tuple[Path, ...]) -> None:
             chain = " -> ".join(p.stem for p in stack + (found.resolve(),))
             raise PlanError(f"sub-plan {action!r} includes itself ({chain})", place.location)
         plan.subplans[action] = load_plan(found, True, stack)
+
+
+def load_plans(path: str | Path) -> list[Plan]:
+    """Every plan a file defines: one, or one per instance of a YAML template file."""
+    path = Path(path)
+    if path.suffix.lower() not in (".yaml", ".yml"):
+        return [load_plan(path)]
+    from pnpy.yamlplan import read_yaml_plans
+
+    plans = read_yaml_plans(read_plan_bytes(path), display_path(path))
+    for plan in plans:
+        attach_subplans(plan, path, (path.resolve(),))
+    return plans

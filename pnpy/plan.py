@@ -179,6 +179,16 @@ class PlanBuilder:
         self._transitions.append((tid, label, location, position))
         return index
 
+    def transition_label(self, index: int) -> str:
+        """The label text of transition `index` as added so far."""
+        return self._transitions[index][1]
+
+    def set_transition_label(self, index: int, label: str) -> None:
+        """Replace the label of transition `index` (used by net transformations such as
+        execution rules, which add guards to existing transitions)."""
+        tid, _, loc, pos = self._transitions[index]
+        self._transitions[index] = (tid, label, loc, pos)
+
     def add_arc(self, source: str, target: str, weight: int, location: Location, inhibitor: bool = False) -> None:
         key = (source, target)
         if key in self._arc_keys and not inhibitor:
