@@ -113,7 +113,9 @@ def trap_warnings(plan: Plan, vocabulary: set[str] | None = None) -> list[Diagno
                     )
                 )
     for kind, targets in (("goal", plan.goal_places), ("fail", plan.fail_places)):
-        if len(targets) > 1:
+        outcomes = [plan.places[p].outcome for p, _ in targets]
+        named_apart = len(set(outcomes)) == len(outcomes) and kind not in outcomes
+        if len(targets) > 1 and not named_apart:
             first = plan.places[targets[1][0]]
             out.append(
                 Diagnostic(
@@ -124,8 +126,14 @@ def trap_warnings(plan: Plan, vocabulary: set[str] | None = None) -> list[Diagno
                 )
             )
     if vocabulary is not None:
+        from pnpy.knowledge.builtins import parse_builtin
+
         for tr in plan.transitions:
-            unknown = sorted(a for a in tr.guard.atoms() if a not in tr.internal and a not in vocabulary)
+            unknown = sorted(
+                a
+                for a in tr.guard.atoms()
+                if a not in tr.internal and a not in vocabulary and parse_builtin(a) is None
+            )
             if unknown:
                 out.append(
                     Diagnostic(
@@ -154,10 +162,13 @@ def reachability_warnings(analysis: PlanAnalysis) -> list[Diagnostic]:
     if plan.goal_places and not analysis.goal_reachable:
         goal = plan.places[plan.goal_places[0][0]]
         out.append(Diagnostic("warning", "no reachable marking reaches the goal", goal.location))
+    declared = {t: cp.name for cp in plan.choice_points for ts in cp.options.values() for t in ts}
     for cp in analysis.choice_points:
         first = plan.transitions[cp.candidates[0]]
         names = ", ".join(describe_transition(plan, t) for t in cp.candidates)
         where = ", ".join(describe_place(plan, p) for p in cp.places)
+        if cp.candidates[0] in declared:
+            where = f"{where} (choice point {declared[cp.candidates[0]]!r})"
         out.append(
             Diagnostic(
                 "note",

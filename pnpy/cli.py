@@ -64,15 +64,31 @@ def plan_files(paths: Sequence[str]) -> list[Path]:
         p = Path(raw)
         if p.is_dir():
             found = sorted(f for f in p.rglob("*") if f.is_file() and f.suffix.lower() in PLAN_EXTENSIONS)
-            found = [f for f in found if not f.name.endswith((".bindings.yaml", ".rules.yaml"))]
+            skip = (".bindings.yaml", ".rules.yaml", ".rules.yml", ".data.yaml", ".data.yml")
+            found = [f for f in found if not f.name.endswith(skip) and f.parent.name != "fixtures"]
             files.extend(found)
         else:
             files.append(p)
     return files
 
 
-def validate_file(path: Path, vocabulary: set[str] | None, max_markings: int) -> list[Diagnostic]:
-    """All diagnostics of one plan file (load errors included)."""
+def plan_specs(path: Path) -> list[str]:
+    """What to validate in one file: the file, or each instance of a YAML template."""
+    if path.suffix.lower() in (".yaml", ".yml") and "#" not in str(path):
+        try:
+            from pnpy.loader import read_plan_bytes
+            from pnpy.yamlplan import yaml_plan_instances
+
+            names = yaml_plan_instances(read_plan_bytes(path), display_path(path))
+        except PlanError:
+            names = []
+        if names:
+            return [f"{path}#{n}" for n in names]
+    return [str(path)]
+
+
+def validate_file(path: Path | str, vocabulary: set[str] | None, max_markings: int) -> list[Diagnostic]:
+    """All diagnostics of one plan (load errors included)."""
     from pnpy.analysis import analyse, reachability_warnings, trap_warnings
     from pnpy.loader import load_plan
 
@@ -80,6 +96,8 @@ def validate_file(path: Path, vocabulary: set[str] | None, max_markings: int) ->
         plan = load_plan(path)
     except PlanError as exc:
         return [exc.diagnostic]
+    if vocabulary is None and plan.meta.get("conditions"):
+        vocabulary = {str(c) for c in plan.meta["conditions"]}
     found = list(plan.warnings)
     for sub in plan.subplans.values():
         found.extend(sub.warnings)
@@ -96,7 +114,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
     if not files:
         raise UsageError("no plan files found in " + ", ".join(args.plans))
     errors = 0
-    for path in files:
+    for path in [spec for f in files for spec in plan_specs(f)]:
         diags = validate_file(path, vocabulary, args.max_markings)
         for d in diags:
             if d.severity == "error" or not args.quiet:

@@ -62,9 +62,19 @@ def read_plan_bytes(path: Path, max_bytes: int = MAX_PLAN_BYTES) -> bytes:
     return data
 
 
-def load_plan(path: str | Path, resolve_subplans: bool = True, _stack: tuple[Path, ...] = ()) -> Plan:
-    """Load a plan file and, recursively, the sub-plans it refers to."""
-    path = Path(path)
+def split_instance(path: str | Path) -> tuple[Path, str | None]:
+    """`tours.yaml#death` -> (tours.yaml, "death"): one instance of a YAML template file."""
+    text = str(path)
+    head, sep, name = text.rpartition("#")
+    if sep and head.lower().endswith((".yaml", ".yml")) and name:
+        return Path(head), name
+    return Path(text), None
+
+
+def load_plan(path: str | Path, resolve_subplans: bool = True, _stack: tuple[str, ...] = ()) -> Plan:
+    """Load a plan file (`FILE.yaml#INSTANCE` picks a template instance) and, recursively,
+    the sub-plans it refers to."""
+    path, instance = split_instance(path)
     shown = display_path(path)
     suffix = path.suffix.lower()
     if suffix not in PLAN_EXTENSIONS:
@@ -73,10 +83,16 @@ def load_plan(path: str | Path, resolve_subplans: bool = True, _stack: tuple[Pat
             Location(shown),
         )
     data = read_plan_bytes(path)
-    plan = _reader(suffix)(data, shown)
+    source = f"{shown}#{instance}" if instance else shown
+    plan = _reader(suffix)(data, source)
     if resolve_subplans:
-        attach_subplans(plan, path, _stack + (path.resolve(),))
+        attach_subplans(plan, path, _stack + (_key(path, instance),))
     return plan
+
+
+def _key(path: Path, instance: str | None) -> str:
+    """Identity of a plan for cycle detection: the file and the template instance."""
+    return f"{path.resolve()}#{instance}" if instance else str(path.resolve())
 
 
 def find_subplan_file(directory: Path, name: str) -> Path | None:
@@ -88,30 +104,48 @@ def find_subplan_file(directory: Path, name: str) -> Path | None:
     return None
 
 
-def attach_subplans(plan: Plan, path: Path, stack: tuple[Path, ...]) -> None:
-    """Resolve every action place of `plan` that names a plan file beside `path`."""
+def attach_subplans(plan: Plan, path: Path, stack: tuple[str, ...]) -> None:
+    """Resolve every action place of `plan` that names a plan file: one given explicitly by
+    the plan (`plan.meta["subplan_files"]`, relative to it), else one beside `path`."""
     directory = path.parent
+    explicit = plan.meta.get("subplan_files") or {}
     for place in plan.places:
         action = place.action
         if not action or action in plan.subplans:
             continue
-        found = find_subplan_file(directory, action)
-        if found is None:
-            continue
-        if found.resolve() in stack:
-            chain = " -> ".join(p.stem for p in stack + (found.resolve(),))
+        if action in explicit:
+            target, instance = split_instance(directory / str(explicit[action]))
+            if not target.is_file():
+                raise PlanError(f"sub-plan file {explicit[action]!r} not found", place.location)
+        else:
+            found = find_subplan_file(directory, action)
+            if found is None:
+                continue
+            target, instance = found, None
+        key = _key(target, instance)
+        if key in stack:
+            chain = " -> ".join(_stem(k) for k in stack + (key,))
             raise PlanError(f"sub-plan {action!r} includes itself ({chain})", place.location)
-        plan.subplans[action] = load_plan(found, True, stack)
+        spec = f"{target}#{instance}" if instance else target
+        plan.subplans[action] = load_plan(spec, True, stack)
+
+
+def _stem(key: str) -> str:
+    file, _, instance = key.partition("#")
+    stem = Path(file).stem
+    return f"{stem}#{instance}" if instance else stem
 
 
 def load_plans(path: str | Path) -> list[Plan]:
     """Every plan a file defines: one, or one per instance of a YAML template file."""
-    path = Path(path)
-    if path.suffix.lower() not in (".yaml", ".yml"):
+    if Path(split_instance(path)[0]).suffix.lower() not in (".yaml", ".yml"):
         return [load_plan(path)]
     from pnpy.yamlplan import read_yaml_plans
 
+    path, instance = split_instance(path)
+    if instance:
+        return [load_plan(f"{path}#{instance}")]
     plans = read_yaml_plans(read_plan_bytes(path), display_path(path))
     for plan in plans:
-        attach_subplans(plan, path, (path.resolve(),))
+        attach_subplans(plan, path, (_key(path, None),))
     return plans

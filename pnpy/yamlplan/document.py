@@ -1,0 +1,304 @@
+"""A whole YAML plan file: its top-level keys, its instances, and the plans they compile to.
+
+Order of work for one plan: parse and check the YAML; read `data:`, `parameters:`,
+`instances:` and `define:`; expand the instance (`${...}`, `for_each`, `use`); read the
+declarations (`actions:`, `conditions:`, `outcomes:`); compile `steps:` from the `init` place
+(falling off the end reaches the goal), add `raw:`, resolve gotos; emit into a PlanBuilder
+with the choice points and `Plan.meta`; weave `rules:`; build; add the net-level warnings.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from pnpy.diagnostics import Location, PlanError
+from pnpy.guards import internal_condition, is_atom
+from pnpy.plan import ChoicePointSpec, Plan, PlanBuilder
+from pnpy.pnml import plan_name_from_path
+from pnpy.yamlplan.checks import choice_runout_warnings
+from pnpy.yamlplan.choices import ChoiceRecord
+from pnpy.yamlplan.compiler import Compiler
+from pnpy.yamlplan.nodes import (
+    Map,
+    boolean,
+    construct,
+    did_you_mean,
+    fail,
+    is_null,
+    kind,
+    loc,
+    mapping,
+    sequence,
+    text,
+    text_list,
+)
+from pnpy.yamlplan.pieces import Vocabulary
+from pnpy.yamlplan.raw import add_raw
+from pnpy.yamlplan.source import parse_yaml
+from pnpy.yamlplan.syntax import OUTCOME_KEYS, STATE_KEYS, TOP_LEVEL_KEYS, is_name
+from pnpy.yamlplan.template import (
+    Expander,
+    Instance,
+    instance_error,
+    read_defines,
+    read_instances,
+)
+
+
+DATA_SUFFIXES = (".data.yaml", ".data.yml")
+"""Files with these endings hold template data, never a plan (tools should skip them)."""
+
+
+def split_source(source: str) -> tuple[str, str | None]:
+    """`tours.yaml#death` -> (`tours.yaml`, `death`); a plain path -> (path, None)."""
+    head, sep, tail = source.rpartition("#")
+    if sep and head and is_name(tail) and "/" not in tail:
+        return head, tail
+    return source, None
+
+
+def read_document(data: bytes, file: str) -> Map:
+    """The top-level mapping of a plan file, with its keys checked."""
+    if file.endswith(DATA_SUFFIXES):
+        raise PlanError("a data file (read by a plan's `data:` or `instances:`), not a plan", Location(file, 1, 1))
+    root = parse_yaml(data, file)
+    if root is None:
+        raise PlanError("empty plan file", Location(file, 1, 1))
+    if not isinstance(root, yaml.MappingNode):
+        raise fail(f"the top level of a plan must be a mapping (plan:, steps:, ...), got {kind(root)}", root)
+    doc = mapping(root, "the plan")
+    doc.check_keys(TOP_LEVEL_KEYS, "the plan")
+    return doc
+
+
+def instances_of(data: bytes, source: str) -> tuple[Map, list[Instance]]:
+    file, _ = split_source(source)
+    doc = read_document(data, file)
+    return doc, read_instances(doc, Path(file).parent)
+
+
+def compile_plans(data: bytes, source: str, pick: str | None = None, every: bool = False) -> list[Plan]:
+    """The plans of a file: all of them (`every`), the one named by `#name` or `pick`, or
+    the only one; a template asked for one plan without a name is an error."""
+    file, wanted = split_source(source)
+    wanted = pick or wanted
+    doc, found = instances_of(data, file)
+    names = [i.name for i in found if i.name is not None]
+    if wanted is not None:
+        if not names:
+            raise PlanError(
+                f"{file} is not a template (it has no `instances:`), so #{wanted} names nothing", Location(file)
+            )
+        if wanted not in names:
+            raise fail(
+                f"no instance {wanted!r} in this template{did_you_mean(wanted, names)}; it has {', '.join(names)}",
+                doc.key_node("instances"),
+            )
+        found = [i for i in found if i.name == wanted]
+    elif not every and len(found) > 1:
+        raise fail(
+            f"this file defines {len(found)} plans ({', '.join(names)}): load one as {file}#NAME",
+            doc.key_node("instances"),
+        )
+    defines = read_defines(doc)
+    plans: list[Plan] = []
+    for instance in found:
+        try:
+            expanded = Expander(defines).document(doc, instance.env)
+            plans.append(compile_plan(expanded, instance, file))
+        except PlanError as exc:
+            raise instance_error(exc, instance.name) from None
+    seen: dict[str, str | None] = {}
+    for plan, instance in zip(plans, found):
+        if plan.name in seen:
+            raise fail(
+                f"instances {seen[plan.name]!r} and {instance.name!r} both make plan {plan.name!r}:"
+                " put ${instance} in `plan:`",
+                doc.get("plan") or doc.node,
+            )
+        seen[plan.name] = instance.name
+    return plans
+
+
+def compile_plan(doc: Map, instance: Instance, file: str) -> Plan:
+    base = Path(file).parent
+    name = _plan_name(doc, instance, file)
+    vocabulary = _vocabulary(doc)
+    c = Compiler(file, base, Path(file).is_file(), vocabulary)
+    steps, raw = doc.get("steps"), doc.get("raw")
+    if steps is None and raw is None:
+        raise fail("a plan needs `steps:` (or a `raw:` net)", doc.node)
+    if steps is not None:
+        items = sequence(steps, "`steps:`")
+        if not items:
+            raise fail("`steps:` is empty", steps)
+        c.init = c.net.place("init", loc(doc.key_node("steps")), marking=1)
+        end = c.steps(steps, c.init)
+        if end is not None:
+            declared = (vocabulary.outcomes or {}).get("goal") or []
+            where = loc(items[-1])
+            c.net.join(end, c.outcome_place("goal", declared[0] if declared else None, where), where)
+    if raw is not None:
+        add_raw(c, raw)
+    c.resolve_gotos()
+    _check_label_clashes(c)
+    builder = PlanBuilder(name, file)
+    place_ids, transition_ids = c.net.emit(builder)
+    index = {h: builder.net.transition(tid) for h, tid in transition_ids.items()}
+    builder.choice_points = [_spec(r, place_ids, index) for r in c.choices]
+    builder.meta = _meta(doc, c, instance, vocabulary, place_ids)
+    _weave_rules(doc, builder, base)
+    plan = builder.build()
+    plan.warnings.extend(choice_runout_warnings(plan))
+    return plan
+
+
+# -- declarations -------------------------------------------------------------------------
+
+
+def _plan_name(doc: Map, instance: Instance, file: str) -> str:
+    node = doc.get("plan")
+    if node is None:
+        return instance.name or plan_name_from_path(file)
+    name = text(node, "`plan:`")
+    if any(ch.isspace() for ch in name) or "#" in name or "/" in name:
+        raise fail(f"plan name {name!r} must be one word (no blanks, / or #)", node)
+    return name
+
+
+def _vocabulary(doc: Map) -> Vocabulary:
+    v = Vocabulary()
+    node = doc.get("actions")
+    if node is not None:
+        v.actions = {}
+        if isinstance(node, yaml.MappingNode):
+            for action, value in mapping(node, "`actions:`").items():
+                v.actions[action] = (
+                    None if is_null(value) else [w for w, _ in text_list(value, f"the parameters of {action!r}")]
+                )
+        else:
+            v.actions = {w: None for w, _ in text_list(node, "`actions:`")}
+    node = doc.get("conditions")
+    if node is not None:
+        v.conditions = []
+        for atom, item in text_list(node, "`conditions:`"):
+            if not is_atom(atom) or internal_condition(atom) is not None:
+                raise fail(f"{atom!r} is not an external condition name", item)
+            v.conditions.append(atom)
+    node = doc.get("outcomes")
+    if node is not None:
+        m = mapping(node, "`outcomes:`")
+        m.check_keys(OUTCOME_KEYS, "`outcomes:`")
+        v.outcomes = {}
+        for key, value in m.items():
+            words = text_list(value, f"`outcomes: {key}:`")
+            for word, item in words:
+                if not is_name(word):
+                    raise fail(f"outcome {word!r} must be a word (letters, digits, _ -)", item)
+            v.outcomes[key] = [w for w, _ in words]
+    return v
+
+
+def _check_label_clashes(c: Compiler) -> None:
+    for option in c.once_places:
+        for suffix in ("_available", "_done"):
+            if option + suffix in c.labels:
+                raise fail(
+                    f"label {option + suffix!r} is also a place of the `once` option {option!r}",
+                    c.labels[option + suffix][1],
+                )
+
+
+# -- what the plan carries for other layers -----------------------------------------------
+
+
+def _spec(r: ChoiceRecord, place_ids: dict[int, str], index: dict[int, int]) -> ChoicePointSpec:
+    return ChoicePointSpec(
+        name=r.name,
+        options={name: (index[t],) for name, t in r.options.items()},
+        default=r.default,
+        location=r.location,
+        meta={
+            "place": place_ids[r.place],
+            "default_rule": [(str(g), option) for g, option in r.rule],
+            "once_places": {o: (place_ids[a], place_ids[d]) for o, (a, d) in r.once.items()},
+            "otherwise": "otherwise" if r.otherwise else None,
+            "option_actions": dict(r.actions),
+        },
+    )
+
+
+def _meta(doc: Map, c: Compiler, instance: Instance, v: Vocabulary, place_ids: dict[int, str]) -> dict[str, Any]:
+    meta: dict[str, Any] = {"format": "yaml", "labels": {n: place_ids[h] for n, (h, _) in c.labels.items()}}
+    if doc.get("description") is not None:
+        meta["description"] = text(doc["description"], "`description:`")
+    if v.actions is not None:
+        meta["actions"] = v.actions
+    if v.conditions is not None:
+        meta["conditions"] = v.conditions
+    if v.outcomes is not None:
+        meta["outcomes"] = v.outcomes
+    if instance.name is not None:
+        meta["instance"] = instance.name
+    if instance.values:
+        meta["parameters"] = {k: construct(n) for k, n in instance.values.items()}
+    if c.subplan_files:
+        meta["subplan_files"] = dict(c.subplan_files)
+    meta["state"] = _state(doc.get("state"), c, place_ids)
+    return meta
+
+
+def _state(node: yaml.Node | None, c: Compiler, place_ids: dict[int, str]) -> dict[str, Any]:
+    """The learning layer's state features: named places, conditions, visited flags."""
+    state: dict[str, Any] = {"places": {}, "conditions": [], "visited": {}}
+    visited = True
+    if node is not None and not is_null(node):
+        m = mapping(node, "`state:`")
+        m.check_keys(STATE_KEYS, "`state:`")
+        if m.get("places") is not None:
+            for word, item in text_list(m["places"], "`state: places:`"):
+                state["places"][word] = place_ids[c.target(word, item)]
+        if m.get("conditions") is not None:
+            for atom, item in text_list(m["conditions"], "`state: conditions:`"):
+                declared = c.vocabulary.conditions
+                if declared is not None and atom not in declared:
+                    raise fail(f"unknown condition {atom!r}{did_you_mean(atom, declared)} (see `conditions:`)", item)
+                state["conditions"].append(atom)
+        if m.get("visited") is not None:
+            visited = boolean(m["visited"], "`state: visited:`")
+    if visited:
+        state["visited"] = {o: place_ids[done] for o, (_, done) in c.once_places.items()}
+    return state
+
+
+def _weave_rules(doc: Map, builder: PlanBuilder, base: Path) -> None:
+    """Execution rules (`rules:` inline, `rules_file:` beside the plan), woven into the net."""
+    inline, file_node = doc.get("rules"), doc.get("rules_file")
+    if inline is None and file_node is None:
+        return
+    key = doc.key_node("rules" if inline is not None else "rules_file")
+    try:
+        from pnpy import exec_rules
+
+        weave = exec_rules.weave
+    except (ImportError, AttributeError) as exc:
+        raise fail(f"execution rules need pnpy.exec_rules.weave, which is not available ({exc})", key) from None
+    rules: list[Any] = []
+    if inline is not None:
+        parse_node = getattr(exec_rules, "parse_rules_node", None)
+        if parse_node is None:
+            raise fail("`rules:` needs pnpy.exec_rules.parse_rules_node, which is not available", key)
+        rules.extend(parse_node(inline, builder.source))
+    if file_node is not None:
+        name = text(file_node, "`rules_file:`")
+        path = base / name
+        if not path.is_file():
+            raise fail(f"no rules file {str(path)!r}", file_node)
+        parse_file = getattr(exec_rules, "parse_rules_file", None)
+        if parse_file is None:
+            raise fail("`rules_file:` needs pnpy.exec_rules.parse_rules_file, which is not available", file_node)
+        rules.extend(parse_file(path))
+    weave(builder, rules)
