@@ -9,6 +9,7 @@ with the choice points and `Plan.meta`; weave `rules:`; build; add the net-level
 
 from __future__ import annotations
 
+import fnmatch
 from pathlib import Path
 from typing import Any
 
@@ -38,7 +39,7 @@ from pnpy.yamlplan.nodes import (
 from pnpy.yamlplan.pieces import Vocabulary
 from pnpy.yamlplan.raw import add_raw
 from pnpy.yamlplan.source import parse_yaml
-from pnpy.yamlplan.syntax import OUTCOME_KEYS, STATE_KEYS, TOP_LEVEL_KEYS, is_name
+from pnpy.yamlplan.syntax import LEARNING_KEYS, OUTCOME_KEYS, STATE_KEYS, TOP_LEVEL_KEYS, is_name
 from pnpy.yamlplan.template import (
     Expander,
     Instance,
@@ -248,7 +249,37 @@ def _meta(doc: Map, c: Compiler, instance: Instance, v: Vocabulary, place_ids: d
     if c.subplan_files:
         meta["subplan_files"] = dict(c.subplan_files)
     meta["state"] = _state(doc.get("state"), c, place_ids)
+    if doc.get("learning") is not None and not is_null(doc["learning"]):
+        meta["learning"] = _learning(doc["learning"], meta["state"])
     return meta
+
+
+def _learning(node: yaml.Node, state: dict[str, Any]) -> dict[str, Any]:
+    """The learning layer's MDP vocabulary: actions, feature flags, initial action, horizon."""
+    m = mapping(node, "`learning:`")
+    m.check_keys(LEARNING_KEYS, "`learning:`")
+    out: dict[str, Any] = {}
+    if m.get("actions") is not None:
+        out["actions"] = [word for word, _ in text_list(m["actions"], "`learning: actions:`")]
+    if m.get("features") is not None:
+        features = []
+        for word, item in text_list(m["features"], "`learning: features:`"):
+            matches = [o for o in state["visited"] if fnmatch.fnmatchcase(o, word)]
+            if not matches:
+                known = list(state["visited"])
+                raise fail(f"`learning: features:` {word!r} matches no `once` option{did_you_mean(word, known)}", item)
+            features.extend(state["visited"][o] for o in matches if state["visited"][o] not in features)
+        out["features"] = features
+    if m.get("initial") is not None:
+        out["initial"] = text(m["initial"], "`learning: initial:`")
+        if "actions" in out and out["initial"] not in out["actions"]:
+            raise fail(f"`learning: initial:` {out['initial']!r} is not one of the learning actions", m["initial"])
+    if m.get("horizon") is not None:
+        value = construct(m["horizon"])
+        if not isinstance(value, int) or isinstance(value, bool) or value < 1:
+            raise fail("`learning: horizon:` must be a positive integer", m["horizon"])
+        out["horizon"] = value
+    return out
 
 
 def _state(node: yaml.Node | None, c: Compiler, place_ids: dict[int, str]) -> dict[str, Any]:

@@ -16,6 +16,7 @@ TOP_LEVEL_KEYS = (
     "conditions",
     "outcomes",
     "state",
+    "learning",
     "data",
     "parameters",
     "instances",
@@ -60,6 +61,9 @@ RAW_TRANSITION_KEYS = ("id", "label")
 RAW_ARC_KEYS = ("from", "to", "weight", "inhibitor")
 OUTCOME_KEYS = ("goal", "fail")
 STATE_KEYS = ("places", "conditions", "visited")
+LEARNING_KEYS = ("actions", "features", "initial", "horizon")
+"""`learning:`: the MDP vocabulary (A), the visited flags that are state features, the
+previous action of an episode's first state, and a horizon override."""
 DEFAULT_KEYS = ("if", "then", "else", "cases")
 
 BUILTIN_ACTIONS = ("wait",)

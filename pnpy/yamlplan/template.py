@@ -107,8 +107,18 @@ def read_instances(doc: Map, base: Path) -> list[Instance]:
 
 
 def _instance_table(node: yaml.Node, base: Path) -> Map:
+    """The instances mapping: inline, a data file, or `FILE#KEY` (one key of a data file,
+    so the tours and the rest of a deployment's data can share one file)."""
     if isinstance(node, yaml.ScalarNode):
-        return mapping(_data_file(node, base), "the instances file")
+        name, _, key = text(node, "a data file name").partition("#")
+        path = base / name
+        table = read_data_file(path, str(path), node)
+        if key:
+            top = mapping(table, "the instances file")
+            if key not in top.entries:
+                raise fail(f"the data file {name} has no key {key!r}{did_you_mean(key, list(top.entries))}", node)
+            table = top.entries[key][1]
+        return mapping(table, "the instances file")
     return mapping(node, "`instances:`")
 
 

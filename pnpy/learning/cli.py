@@ -1,0 +1,87 @@
+"""`pnpy learn ...`: inspect a deployment's MDP and its episode store."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("learn", help="the learning layer: state space, episode store")
+    verbs = p.add_subparsers(dest="learn_command", metavar="VERB")
+
+    s = verbs.add_parser("space", help="state space size, reachable states, admissible successors (C_s)")
+    s.add_argument("plans", nargs="+", metavar="PLAN")
+    s.add_argument("--horizon", type=int, help="override the horizon derived from the plans")
+    s.add_argument("--json", action="store_true")
+    s.set_defaults(func=cmd_space)
+
+    e = verbs.add_parser("export", help="export an episode store to CSV files")
+    e.add_argument("store")
+    e.add_argument("--out", required=True)
+    e.set_defaults(func=cmd_export)
+    p.set_defaults(func=lambda args: (p.print_help(), 2)[1])
+
+
+def cmd_space(args: argparse.Namespace) -> int:
+    from pnpy.learning.mdp import LEVELS, load_deployment
+
+    dep = load_deployment(args.plans, horizon_override=args.horizon)
+    table = dep.successor_table()
+    reachable = dep.decision_states()
+    pairs = dep.admissible_pairs()
+    if args.json:
+        print(
+            json.dumps(
+                {
+                    "plans": dep.plan_names,
+                    "actions": dep.actions,
+                    "flags": dep.n_flags,
+                    "terminals": dep.terminals,
+                    "states": dep.n_states,
+                    "reachable_decision_states": len(reachable) * len(LEVELS),
+                    "admissible_pairs": pairs,
+                    "horizon": dep.horizon,
+                    "successors": {
+                        a: {"always": sorted(r.always, key=dep.action_id.get), "conditional": sorted(r.conditional, key=dep.action_id.get),
+                            "plans": {b: sorted(ps) for b, ps in r.plans.items()}}
+                        for a, r in table.items()
+                    },
+                },
+                indent=2,
+            )
+        )
+        return 0
+    print(f"plans: {', '.join(dep.plan_names)}")
+    print(f"learnable actions A ({dep.n_actions}): " + ", ".join(f"{i}={a}" for i, a in enumerate(dep.actions)))
+    print(
+        f"state space: {len(dep.plan_names)} plans x 2^{dep.n_flags} flags x {dep.n_actions} previous actions"
+        f" x {len(LEVELS)} levels x {len(dep.terminals)} terminal values = {dep.n_states} states"
+    )
+    print(f"reachable decision states: {len(reachable) * len(LEVELS)} ({len(reachable)} x {len(LEVELS)} levels)")
+    print(f"admissible state-action pairs: {pairs}")
+    print(f"horizon H: {dep.horizon}")
+    print()
+    print("admissible successors (* only while not yet done, + not in every plan):")
+    width = max(len(a) for a in dep.actions)
+    all_plans = set(dep.plan_names)
+    for a in dep.actions:
+        row = table.get(a)
+        if row is None:
+            print(f"  {dep.action_id[a]:>2} {a:<{width}}  (never executed)")
+            continue
+        cells = []
+        for b in sorted(row.all, key=dep.action_id.get):
+            mark = ("*" if b in row.conditional else "") + ("+" if row.plans.get(b, set()) != all_plans else "")
+            cells.append(f"{dep.action_id[b]}{mark}")
+        print(f"  {dep.action_id[a]:>2} {a:<{width}}  {', '.join(cells)}")
+    return 0
+
+
+def cmd_export(args: argparse.Namespace) -> int:
+    from pnpy.learning.store import EpisodeStore
+
+    with EpisodeStore(args.store, read_only=True) as store:
+        for path in store.export_csv(args.out):
+            print(f"wrote {path}")
+    return 0

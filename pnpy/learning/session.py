@@ -1,0 +1,358 @@
+"""Learning on the job: the executor's choice policy and the tracker of MDP steps.
+
+A `LearningSession` serves a deployment for many episodes. Per episode it gives the
+executor a choice policy (`session.policy`) and an observer (`session.tracker`):
+
+- the tracker turns action events into MDP steps: each start of a learnable action is step h;
+  when that action ends, the state reached is read (visited flags from the marking, the
+  action as `previous`, the engagement level the engagement monitor recorded for it), and the
+  step (h, s, a, r, s') is handed to the agent and the episode store once the next step starts
+  or the episode ends (so the terminal outcome is known);
+- the policy answers the executor's conflicts: candidates that lead to learnable actions are
+  mapped to C_s and chosen by the current policy (`static`, `ucbvi`, `greedy`, `random`); any
+  other conflict (an interrupt racing an end) keeps document order.
+
+The policy can be switched at any moment (`session.policy_name = "greedy"`); each recorded
+step says which policy chose it.
+"""
+
+from __future__ import annotations
+
+import random
+from dataclasses import dataclass
+from typing import Callable, Protocol
+
+from pnpy.executor import ActionEvent, Choice, Executor, PlanEnded
+from pnpy.learning.mdp import LEVELS, NO_TERMINAL, Deployment, MdpState
+from pnpy.learning.ucbvi import UCBVI
+
+POLICIES = ("static", "ucbvi", "greedy", "random")
+
+LEVEL_BINS = {"LOW": (0.0, 1 / 3), "MEDIUM": (1 / 3, 2 / 3), "HIGH": (2 / 3, 1.0)}
+
+
+class EngagementRecords(Protocol):
+    """What the session needs of the engagement monitor: the record of an ended action."""
+
+    def record_for(self, place: int, action: str) -> tuple[float | None, str | None] | None: ...
+
+
+@dataclass
+class Step:
+    h: int
+    state: MdpState
+    action: str
+    policy: str
+    reward: float = 0.0
+    next_state: MdpState | None = None
+    t: float = 0.0
+
+
+class StaticChoice:
+    """The plans' own defaults: a choice point's default option (conditional defaults
+    evaluated on the executor's conditions), else document order."""
+
+    def __init__(self, default_of: Callable[[Choice], int | None]) -> None:
+        self._default_of = default_of
+
+    def choose(self, choice: Choice) -> int:
+        pick = self._default_of(choice)
+        return pick if pick is not None else choice.candidates[0]
+
+
+class LearningSession:
+    """One deployment's learner across episodes: policy, tracker, agent, store."""
+
+    def __init__(
+        self,
+        deployment: Deployment,
+        agent: UCBVI | None = None,
+        policy: str = "static",
+        seed: int = 0,
+        reward: str = "bin",
+        store=None,
+        sigma: float = 20.0,
+        optimistic_init: bool = False,
+        engagement: EngagementRecords | None = None,
+        default_of: Callable[[Choice], int | None] | None = None,
+    ) -> None:
+        if policy not in POLICIES:
+            raise ValueError(f"unknown policy {policy!r}; choose one of {', '.join(POLICIES)}")
+        if reward not in ("bin", "mean"):
+            raise ValueError("reward must be 'bin' (U(bin) of the level, as the paper) or 'mean' (observed)")
+        self.deployment = deployment
+        self.agent = agent or UCBVI(
+            deployment.n_states, deployment.n_actions, deployment.horizon, sigma=sigma, seed=seed, optimistic_init=optimistic_init
+        )
+        self.policy_name = policy
+        self.reward_mode = reward
+        self.rng = random.Random(seed + 1)
+        self.store = store
+        self.engagement = engagement
+        self.static = StaticChoice(default_of or static_default)
+        self._episode: _Episode | None = None
+        self.completed: list[list[Step]] = []
+        self.keep_history = False
+
+    # -- episodes -------------------------------------------------------------------------
+
+    def begin_episode(self, executor: Executor, t: float = 0.0) -> None:
+        """Attach to an executor about to run one episode of one of the deployment's plans."""
+        if executor.plan.name not in self.deployment.plans:
+            raise ValueError(f"plan {executor.plan.name!r} is not part of this deployment")
+        executor.policy = _SessionPolicy(self, executor)
+        executor.observers.append(_SessionTracker(self))
+        episode_id = None
+        if self.store is not None:
+            episode_id = self.store.begin_episode(executor.plan.name, self.policy_name, t)
+        self._episode = _Episode(self, executor, episode_id)
+
+    def end_episode(self, t: float = 0.0) -> list[Step]:
+        """Close the episode (called after the executor stopped): flush, learn, store."""
+        ep = self._episode
+        if ep is None:
+            return []
+        ep.finish(t)
+        if self.policy_name == "ucbvi":
+            self.agent.end_episode()
+        self._episode = None
+        if self.keep_history:
+            self.completed.append(ep.steps)
+        return ep.steps
+
+    @property
+    def episode(self) -> "_Episode | None":
+        return self._episode
+
+    # -- rewards and choices --------------------------------------------------------------
+
+    def reward(self, level: str, mean: float | None) -> float:
+        if self.reward_mode == "mean" and mean is not None:
+            return min(1.0, max(0.0, float(mean)))
+        lo, hi = LEVEL_BINS[level]
+        return self.rng.uniform(lo, hi)
+
+    def pick(self, h: int, s: int, allowed: list[int]) -> int:
+        name = self.policy_name
+        if name == "random" or h >= self.deployment.horizon:
+            return self.rng.choice(allowed)
+        if name == "greedy":
+            return self.agent.greedy(h, s, allowed)
+        return self.agent.act(h, s, allowed)
+
+    def warm_start_from_store(self, store=None) -> int:
+        """Initialise the agent's counts from every step in the store; returns the count."""
+        store = store or self.store
+        dep = self.deployment
+        rows = []
+        for tr in store.transitions():
+            try:
+                s = dep.encode(MdpState_from_key(tr.state))
+                s2_state = MdpState_from_key(tr.next_state)
+                s2 = dep.encode(s2_state)
+                a = dep.action_id[tr.action]
+            except (KeyError, ValueError):
+                continue  # a step of another deployment's vocabulary
+            if tr.h >= dep.horizon:
+                continue
+            rows.append((tr.h, s, a, tr.reward, s2, s2_state.terminal != NO_TERMINAL))
+        self.agent.warm_start(rows)
+        return len(rows)
+
+
+def MdpState_from_key(key: str) -> MdpState:
+    """Inverse of `MdpState.key()`."""
+    plan, bits, prev, level, term = key.split("|")
+    return MdpState(plan, tuple(int(b) for b in bits), prev, level, term)
+
+
+def static_default(choice: Choice) -> int | None:
+    """The default option of the choice point the candidates belong to, if any.
+
+    A choice point's `default` is an option name, or a list of `{"if": guard, "then": option}`
+    rules with an optional `{"else": option}` (conditional defaults); guards are evaluated on
+    the executor's conditions.
+    """
+    plan = choice.executor.plan
+    cands = set(choice.candidates)
+    for cp in plan.choice_points:
+        option_of = {t: name for name, ts in cp.options.items() for t in ts}
+        if not cands & set(option_of):
+            continue
+        default = resolve_default(cp.default, choice.executor)
+        if default is None:
+            return None
+        for t in choice.candidates:
+            if option_of.get(t) == default:
+                return t
+        return None
+    return None
+
+
+def resolve_default(default, executor: Executor) -> str | None:
+    """Evaluate a (possibly conditional) default to an option name."""
+    if default is None or isinstance(default, str):
+        return default
+    from pnpy.guards import parse_guard
+
+    for rule in default:
+        if "if" in rule:
+            guard = parse_guard(str(rule["if"]))
+            if guard.evaluate(executor.conditions.value):
+                return str(rule["then"])
+        elif "else" in rule:
+            return str(rule["else"])
+    return None
+
+
+class _Episode:
+    """The steps of one run in progress."""
+
+    def __init__(self, session: LearningSession, executor: Executor, episode_id: int | None) -> None:
+        self.session = session
+        self.executor = executor
+        self.plan = executor.plan.name
+        self.episode_id = episode_id
+        dep = session.deployment
+        self.state = dep.state(self.plan, executor.marking, dep.initial_previous, dep.initial_level)
+        self.h = 0
+        self.steps: list[Step] = []
+        self.open: Step | None = None
+        self.running: tuple[int, str] | None = None  # (place, action) of the step's action
+        self.pending_end: tuple[tuple[int, ...], int, str] | None = None
+        self.last_level = dep.initial_level
+        self.clock: Callable[[], float] = lambda: 0.0
+
+    @property
+    def state_id(self) -> int:
+        return self.session.deployment.encode(self.state)
+
+    def action_started(self, place: int, action: str) -> None:
+        self._flush()
+        step = Step(self.h, self.state, action, self.session.policy_name, t=self.clock())
+        self.steps.append(step)
+        self.open = step
+        self.running = (place, action)
+        self.h += 1
+
+    def action_ended(self, place: int, action: str) -> None:
+        if self.running != (place, action) or self.open is None:
+            return
+        self.pending_end = (tuple(self.executor.marking), place, action)
+        self.running = None
+
+    def _resolve_next(self, terminal: str) -> None:
+        """Fill in the open step's next state and reward (the monitor has closed its record)."""
+        step = self.open
+        if step is None:
+            return
+        dep = self.session.deployment
+        if step.next_state is not None:  # already read (at a choice): only the terminal may change
+            if terminal != NO_TERMINAL:
+                prev = step.next_state
+                step.next_state = MdpState(prev.plan, prev.flags, prev.previous, prev.level, terminal)
+            return
+        if self.pending_end is not None:
+            marking, place, action = self.pending_end
+        else:
+            marking, place, action = tuple(self.executor.marking), -1, step.action
+        mean, level = None, None
+        if self.session.engagement is not None:
+            rec = self.session.engagement.record_for(place, action)
+            if rec is not None:
+                mean, level = rec
+        level = level or self.last_level  # no samples: the visitor's level is taken as unchanged
+        self.last_level = level
+        step.next_state = dep.state(self.plan, marking, action, level, terminal)
+        step.reward = self.session.reward(level, mean)
+
+    def _flush(self, terminal: str = NO_TERMINAL) -> None:
+        step = self.open
+        if step is None:
+            return
+        self._resolve_next(terminal)
+        self.open = None
+        self.pending_end = None
+        session = self.session
+        dep = session.deployment
+        assert step.next_state is not None
+        if step.h < dep.horizon:
+            session.agent.observe(
+                step.h,
+                dep.encode(step.state),
+                dep.action_id[step.action],
+                step.reward,
+                dep.encode(step.next_state),
+                terminal=terminal != NO_TERMINAL,
+            )
+        if session.store is not None and self.episode_id is not None:
+            session.store.record_step(
+                self.episode_id, step.h, step.state.key(), step.action, step.next_state.key(), step.reward, step.policy, step.t
+            )
+        self.state = step.next_state
+
+    def finish(self, t: float) -> None:
+        ex = self.executor
+        outcome = ex.outcome if ex.status != "running" else "aborted"
+        terminal = outcome if outcome in self.session.deployment.terminals else NO_TERMINAL
+        self._flush(terminal)
+        if self.session.store is not None and self.episode_id is not None:
+            self.session.store.end_episode(self.episode_id, outcome or "aborted", t)
+
+
+class _SessionTracker:
+    """Observer: learnable-action starts and ends of the top-level plan become steps."""
+
+    def __init__(self, session: LearningSession) -> None:
+        self.session = session
+
+    def on_event(self, event: object) -> None:
+        ep = self.session.episode
+        if ep is None or not isinstance(event, ActionEvent) or event.subplan:
+            return
+        if event.action not in self.session.deployment.action_id:
+            return
+        if event.kind == "start":
+            ep.action_started(event.place, event.action)
+        elif event.kind in ("end", "interrupt", "fail"):
+            ep.action_ended(event.place, event.action)
+
+
+class _SessionPolicy:
+    """The executor's choice policy while a session is attached."""
+
+    def __init__(self, session: LearningSession, executor: Executor) -> None:
+        self.session = session
+        self.executor = executor
+
+    @property
+    def name(self) -> str:
+        return self.session.policy_name
+
+    def choose(self, choice: Choice) -> int:
+        session = self.session
+        ep = session.episode
+        dep = session.deployment
+        graph = dep.graphs[choice.executor.plan.name]
+        action_of: dict[int, str] = {}
+        net = choice.executor.plan.net
+        marking = choice.executor.marking
+        for t in choice.candidates:
+            a = graph.start_of.get(t)
+            if a is None:
+                after = graph.next_from(net.fire(marking, t))
+                a = next(iter(after)) if len(after) == 1 else None
+            if a is None:
+                return session.static.choose(choice)
+            action_of[t] = a
+        if session.policy_name == "static" or ep is None:
+            return session.static.choose(choice)
+        if ep.open is not None:
+            ep._resolve_next(NO_TERMINAL)
+        state = ep.open.next_state if ep.open is not None and ep.open.next_state is not None else ep.state
+        allowed = sorted({dep.action_id[a] for a in action_of.values()})
+        a = session.pick(ep.h, dep.encode(state), allowed)
+        for t in choice.candidates:
+            if dep.action_id[action_of[t]] == a:
+                return t
+        return choice.candidates[0]

@@ -1,0 +1,197 @@
+"""From plans to the decision structure of an MDP: which action can start next, where.
+
+The learning layer's MDP steps are the starts of the deployment's learnable actions A (the
+options of the plans' choice points). Which action may come next in a marking is read off
+the net's reachability graph (guards ignored, so it is what the *net* allows): from marking
+m, `next(m)` is the set of actions of A whose start can be the first start of an action of A
+on some path from m. The admissible actions C_s of a state are `next` of the marking the
+state was observed in, so they follow the net and its at-most-once places, never a
+hand-written table.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from dataclasses import dataclass, field
+
+from pnpy.petri.net import Marking
+from pnpy.petri.reachability import Reachability, explore
+from pnpy.plan import Plan
+
+
+def starts_of(plan: Plan, actions: set[str]) -> dict[int, str]:
+    """Transition index -> the learnable action it starts (first one in call order)."""
+    out: dict[int, str] = {}
+    for tr in plan.transitions:
+        for call in tr.calls:
+            if call.kind == "start" and call.action in actions:
+                out[tr.index] = call.action
+                break
+    return out
+
+
+@dataclass
+class ActionGraph:
+    """The reachability graph of one plan, read as "which learnable action starts next"."""
+
+    plan: Plan
+    actions: tuple[str, ...]
+    reach: Reachability
+    start_of: dict[int, str]
+    next_actions: list[frozenset[str]]
+    """Per reachable marking (by index): the actions of A that can start next."""
+    entered_by: dict[int, set[str]] = field(default_factory=dict)
+    """Marking index -> the actions whose start transition leads into it."""
+
+    def next_from(self, marking: Marking | list[int]) -> frozenset[str]:
+        """`next` of any reachable marking (empty for markings the analysis never saw)."""
+        i = self.reach.index_of(tuple(marking))
+        return self.next_actions[i] if i is not None else frozenset()
+
+
+def action_graph(plan: Plan, actions: set[str] | tuple[str, ...], max_markings: int = 200_000) -> ActionGraph:
+    """Explore `plan` and compute `next(m)` for every reachable marking (a fixpoint)."""
+    reach = explore(plan.net, max_markings=max_markings)
+    if not reach.complete:
+        raise ValueError(f"plan {plan.name}: reachability incomplete ({reach.message})")
+    action_set = set(actions)
+    start_of = starts_of(plan, action_set)
+    n = len(reach.markings)
+    succ: list[list[tuple[int, int]]] = [reach.successors(i) for i in range(n)]
+    preds: list[list[int]] = [[] for _ in range(n)]
+    nxt: list[set[str]] = [set() for _ in range(n)]
+    entered: dict[int, set[str]] = defaultdict(set)
+    work: list[int] = []
+    for i in range(n):
+        for t, j in succ[i]:
+            if t in start_of:
+                nxt[i].add(start_of[t])
+                entered[j].add(start_of[t])
+            else:
+                preds[j].append(i)
+        if nxt[i]:
+            work.append(i)
+    # Propagate backwards along edges that start no learnable action.
+    while work:
+        j = work.pop()
+        for i in preds[j]:
+            before = len(nxt[i])
+            nxt[i] |= nxt[j]
+            if len(nxt[i]) != before:
+                work.append(i)
+    return ActionGraph(plan, tuple(actions), reach, start_of, [frozenset(s) for s in nxt], dict(entered))
+
+
+@dataclass
+class Successors:
+    """One row of the successor table: what may follow action `action`."""
+
+    action: str
+    always: set[str] = field(default_factory=set)
+    conditional: set[str] = field(default_factory=set)
+    """Successors that are possible after `action` only in some markings (e.g. not yet done)."""
+    plans: dict[str, set[str]] = field(default_factory=dict)
+    """Successor -> the plans in which it can follow `action`."""
+
+    @property
+    def all(self) -> set[str]:
+        return self.always | self.conditional
+
+
+def successor_table(graphs: list[ActionGraph]) -> dict[str, Successors]:
+    """For each learnable action, the actions that can start next after it, over all plans.
+
+    A successor is *conditional* when some marking entered by starting the action does not
+    allow it (in Table I of the paper: the grey entries, available only while not yet done).
+    """
+    table: dict[str, Successors] = {}
+    for g in graphs:
+        per_action: dict[str, list[frozenset[str]]] = defaultdict(list)
+        for j, acts in g.entered_by.items():
+            for a in acts:
+                per_action[a].append(g.next_actions[j])
+        for a, sets in per_action.items():
+            row = table.setdefault(a, Successors(a))
+            union = frozenset().union(*sets)
+            inter = frozenset(union).intersection(*sets) if sets else frozenset()
+            for b in union:
+                row.plans.setdefault(b, set()).add(g.plan.name)
+                if b in inter and b not in row.conditional:
+                    row.always.add(b)
+                else:
+                    row.always.discard(b)
+                    row.conditional.add(b)
+    return table
+
+
+def horizon(graph: ActionGraph) -> int:
+    """The longest chain of learnable-action starts in one run of the plan.
+
+    Cycles of the reachability graph (an idle loop, a retry) are collapsed: a strongly
+    connected component counts once if any start happens inside it, so a plan with loops
+    still gets a finite horizon (override it where a loop should count more).
+    """
+    reach = graph.reach
+    n = len(reach.markings)
+    succ = [reach.successors(i) for i in range(n)]
+    comp = _scc([[j for _, j in s] for s in succ])
+    n_c = max(comp) + 1 if comp else 0
+    inner = [0] * n_c
+    edges: dict[int, dict[int, int]] = defaultdict(dict)
+    for i in range(n):
+        for t, j in succ[i]:
+            w = 1 if t in graph.start_of else 0
+            ci, cj = comp[i], comp[j]
+            if ci == cj:
+                inner[ci] = max(inner[ci], w)
+            else:
+                edges[ci][cj] = max(edges[ci].get(cj, 0), w)
+    # Tarjan numbers components in reverse topological order: successors come first.
+    best = [0] * n_c
+    for c in range(n_c):
+        out = edges.get(c, {})
+        best[c] = inner[c] + max((w + best[d] for d, w in out.items()), default=0)
+    return best[comp[0]] if n else 0
+
+
+def _scc(adj: list[list[int]]) -> list[int]:
+    """Tarjan's strongly connected components (iterative); ids in reverse topological order."""
+    n = len(adj)
+    index = [-1] * n
+    low = [0] * n
+    on_stack = [False] * n
+    comp = [-1] * n
+    stack: list[int] = []
+    counter = 0
+    n_comp = 0
+    for root in range(n):
+        if index[root] != -1:
+            continue
+        work = [(root, 0)]
+        while work:
+            v, k = work.pop()
+            if k == 0:
+                index[v] = low[v] = counter
+                counter += 1
+                stack.append(v)
+                on_stack[v] = True
+            if k < len(adj[v]):
+                work.append((v, k + 1))
+                w = adj[v][k]
+                if index[w] == -1:
+                    work.append((w, 0))
+                elif on_stack[w]:
+                    low[v] = min(low[v], index[w])
+                continue
+            if low[v] == index[v]:
+                while True:
+                    w = stack.pop()
+                    on_stack[w] = False
+                    comp[w] = n_comp
+                    if w == v:
+                        break
+                n_comp += 1
+            if work:
+                parent = work[-1][0]
+                low[parent] = min(low[parent], low[v])
+    return comp

@@ -1,0 +1,87 @@
+"""Plans to MDP: the museum tours' admissible successors equal Table I of the paper."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from conftest import ROOT, run_cli
+from pnpy.learning.mdp import LEVELS, Deployment, MdpState, load_deployment
+from pnpy.learning.session import MdpState_from_key
+from pnpy.loader import load_plan
+
+MUSEUM = ROOT / "plans" / "museum" / "tour.yaml"
+
+# Table I: id -> successors; "c" = grey (only while not executed yet), "d" = death tour only.
+TABLE_I = {
+    0: {0: "", 1: "c"},
+    1: {2: "", 3: "", 4: "", 5: "", 6: "", 7: "d"},
+    2: {8: ""}, 3: {8: ""}, 4: {8: ""}, 5: {8: ""}, 6: {8: ""}, 7: {8: "d"},
+    8: {2: "c", 3: "c", 4: "c", 5: "c", 6: "c", 7: "cd", 9: "", 10: ""},
+    9: {2: "c", 3: "c", 4: "c", 5: "c", 6: "c", 7: "cd", 10: ""},
+    10: {0: ""},
+}
+
+
+@pytest.fixture(scope="module")
+def museum() -> Deployment:
+    return load_deployment([str(MUSEUM)])
+
+
+def test_museum_successors_equal_table_one(museum: Deployment) -> None:
+    table = museum.successor_table()
+    ids = museum.action_id
+    got = {}
+    for action, row in table.items():
+        cells = {}
+        for b in row.all:
+            mark = "c" if b in row.conditional else ""
+            if row.plans[b] != {"death", "tools", "religion", "art"}:
+                assert row.plans[b] == {"death"}
+                mark += "d"
+            cells[ids[b]] = mark
+        got[ids[action]] = cells
+    assert got == TABLE_I
+
+
+def test_museum_state_space_is_the_papers(museum: Deployment) -> None:
+    assert museum.actions[0] == "doNothing" and museum.actions[10] == "endTour"
+    assert museum.n_flags == 6
+    assert museum.terminals == ["none", "ended", "stopped", "abandoned"]
+    assert museum.n_states == 2**6 * 4 * 11 * 3 * 4
+    # every exhibit order is possible: the death tour alone has sum_k 6!/(6-k)! visit prefixes
+    decision = museum.decision_states()
+    death_flags = {flags for (plan, flags, _prev) in decision if plan == "death"}
+    assert len(death_flags) == 2**6
+
+
+def test_encoding_round_trips(museum: Deployment) -> None:
+    s = MdpState("religion", (1, 0, 1, 0, 0, 0), "describeExhibit", "HIGH", "stopped")
+    assert museum.decode(museum.encode(s)) == s
+    assert MdpState_from_key(s.key()) == s
+    assert {museum.encode(museum.decode(i)) for i in range(0, museum.n_states, 97)} == set(range(0, museum.n_states, 97))
+
+
+def test_allowed_follows_the_marking(museum: Deployment) -> None:
+    plan = museum.plans["art"]
+    m0 = plan.net.initial
+    assert [museum.actions[a] for a in museum.allowed("art", m0)] == ["doNothing", "describeTour"]
+    assert museum.flags("art", m0) == (0,) * 6
+
+
+def test_horizon_counts_the_longest_tour(museum: Deployment) -> None:
+    # idle, describeTour, 6 x (goto, describe, more), endTour, idle again
+    assert museum.horizon == 1 + 1 + 18 + 1 + 1
+
+
+def test_learn_space_command() -> None:
+    res = run_cli("learn", "space", str(MUSEUM))
+    assert res.code == 0, res.err
+    assert "= 33792 states" in res.out
+    assert "8 describeExhibit      2*, 3*, 4*, 5*, 6*, 7*+, 9, 10" in res.out
+
+
+def test_plain_plan_without_choices_is_refused(tmp_path: Path) -> None:
+    res = run_cli("learn", "space", str(ROOT / "tests" / "fixtures" / "pnml" / "sequence.pnml"))
+    assert res.code == 1 and "no learnable actions" in res.err
