@@ -1,0 +1,335 @@
+"""A fast stand-in of the museum tours for calibrating visitor models (no executor, no plans).
+
+`simulate_tour` walks a visitor through one tour the way the static policy does
+(describeTour, then gotoExhibit_k, describeExhibit, describeMoreExhibit only when asked, for
+k = 1..n, then endTour), or in another exhibit order / describe-more rule, by calling the
+model directly. `statistics` summarises many such tours as the paper reports the static
+deployment; `python -m pnpy.museum.visitor --calibrate` prints them.
+
+Definitions (shared with pnpy.report): a stop k >= 1 is reached when its describeExhibit
+starts; stop 0 is describeTour. The level at a stop is that of the mean engagement of its
+describeExhibit (describeTour for stop 0). A tour continues after stop k when it reaches stop
+k + 1 or ends with endTour.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import random
+import statistics as stats_mod
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass, field
+
+from pnpy.diagnostics import PlanError
+from pnpy.museum.exhibits import ExhibitMap, load_exhibits
+from pnpy.museum.trace import TourTrace
+from pnpy.museum.visitor import DEFAULT_MODEL, LEVELS, VisitorModel, level_of, load_visitor_model
+
+__all__ = [
+    "CalibrationStats",
+    "SimTour",
+    "StopRecord",
+    "format_statistics",
+    "main",
+    "simulate_many",
+    "simulate_tour",
+    "statistics",
+]
+
+#: An exhibit order: "static" (1..n), "nearest" (closest unvisited next), "appeal" (most
+#: appealing first), an explicit list of ids, or a function (map, tour) -> ids.
+Order = str | Sequence[int] | Callable[[ExhibitMap, str], Sequence[int]]
+MORE_RULES = ("asked", "always", "never")
+
+
+@dataclass(frozen=True)
+class StopRecord:
+    """One stop a simulated tour reached: its number, its level, whether the tour went on."""
+
+    stop: int
+    level: str | None
+    continued: bool
+
+
+@dataclass(frozen=True)
+class SimTour:
+    """The result of one simulated tour."""
+
+    tour: str
+    n_exhibits: int
+    outcome: str
+    """ended, stopped or abandoned."""
+    described: int
+    """Exhibits whose describeExhibit started."""
+    stops: tuple[StopRecord, ...]
+    asked: tuple[tuple[int, str | None, bool], ...]
+    """(stop, level, asked for more) of every describeExhibit the visitor stayed through."""
+    means: tuple[float, ...]
+    """Mean engagement of each action that had samples, in order."""
+    drop_kind: str | None = None
+    """Kind of the action the visitor dropped out during (None when completed)."""
+
+
+def exhibit_order(order: Order, exhibit_map: ExhibitMap, tour: str) -> list[int]:
+    """The exhibit ids a tour visits, in order, for an `Order` spec."""
+    t = exhibit_map.tour(tour)
+    ids = [e.id for e in t.exhibits]
+    if callable(order):
+        return list(order(exhibit_map, tour))
+    if order == "static":
+        return ids
+    if order == "appeal":
+        return sorted(ids, key=lambda k: -t.exhibit(k).appeal)
+    if order == "nearest":
+        out: list[int] = []
+        here: int | None = None
+        left = set(ids)
+        while left:
+            nxt = min(sorted(left), key=lambda k: exhibit_map.distance(tour, here, k))
+            out.append(nxt)
+            left.discard(nxt)
+            here = nxt
+        return out
+    if isinstance(order, str):
+        raise ValueError(f"unknown order {order!r}; use static, nearest, appeal or a list of ids")
+    return [int(k) for k in order]
+
+
+def simulate_tour(
+    model: VisitorModel,
+    exhibit_map: ExhibitMap,
+    tour: str,
+    rng: random.Random,
+    order: Order = "static",
+    more: str = "asked",
+    t0: float = 0.0,
+) -> SimTour:
+    """One tour with a fresh visitor: `order` of exhibits, describe-more rule `more`."""
+    if more not in MORE_RULES:
+        raise ValueError(f"unknown describe-more rule {more!r}; use one of {', '.join(MORE_RULES)}")
+    visitor = model.new_visitor(tour, rng)
+    trace = TourTrace(tour, exhibit_map.tour(tour).n_exhibits, t0)
+    levels: list[str | None] = []
+    asked: list[tuple[int, str | None, bool]] = []
+    means: list[float] = []
+
+    def act(action: str) -> bool:
+        """Run one action; True while the visitor stays."""
+        ctx, resp = trace.run(visitor, action, exhibit_map)
+        mean = trace.history[-1].mean_engagement
+        if mean is not None:
+            means.append(mean)
+        level = None if mean is None else level_of(mean)
+        if ctx.kind in ("describeTour", "describeExhibit"):
+            levels.append(level)
+        if ctx.kind == "describeExhibit" and resp.outcome is None:
+            asked.append((ctx.stop_index, level, trace.asked_more))
+        return resp.outcome is None
+
+    drop_kind: str | None = None
+    plan = ["describeTour"]
+    for k in exhibit_order(order, exhibit_map, tour):
+        plan += [f"gotoExhibit_{k}", "describeExhibit", "?more"]
+    plan.append("endTour")
+    for step in plan:
+        if step == "?more":
+            give = more == "always" or (more == "asked" and trace.asked_more)
+            if not give:
+                continue
+            step = "describeMoreExhibit"
+        if not act(step):
+            drop_kind = trace.history[-1].kind
+            break
+    described = sum(1 for r in trace.history if r.kind == "describeExhibit")
+    outcome = trace.outcome or "ended"
+    stops = tuple(
+        StopRecord(k, levels[k] if k < len(levels) else None, described > k or outcome == "ended")
+        for k in range(described + 1)
+    )
+    return SimTour(tour, trace.n_exhibits, outcome, described, stops, tuple(asked), tuple(means), drop_kind)
+
+
+def simulate_many(
+    model: VisitorModel,
+    exhibit_map: ExhibitMap,
+    n_tours: int,
+    seed: int = 0,
+    tours: Sequence[str] | None = None,
+    order: Order = "static",
+    more: str = "asked",
+) -> list[SimTour]:
+    """`n_tours` tours, the tour of each drawn uniformly from `tours` (default: all of the map)."""
+    rng = random.Random(seed)
+    names = list(tours) if tours else list(exhibit_map.tours)
+    return [simulate_tour(model, exhibit_map, rng.choice(names), rng, order, more) for _ in range(n_tours)]
+
+
+# ---------------------------------------------------------------------------- statistics
+
+
+@dataclass(frozen=True)
+class Share:
+    """k of n (share None when n is 0)."""
+
+    k: int
+    n: int
+
+    @property
+    def share(self) -> float | None:
+        return self.k / self.n if self.n else None
+
+
+@dataclass(frozen=True)
+class CalibrationStats:
+    """What the paper reports of the static tours, measured on simulated ones."""
+
+    tours: int
+    completion_rate: float
+    exhibits_mean: float
+    engagement_mean: float
+    continuation_by_stop: dict[int, Share]
+    continuation: dict[tuple[int, str], Share]
+    """(stop, level) -> tours that continued after that stop."""
+    first_low: Share
+    first_other: Share
+    """Continuation after stop 1 when its level was LOW / MEDIUM or HIGH."""
+    dropout_by_level: dict[str, Share]
+    """Drop-outs before the next stop, pooled over stops, by the level at the stop."""
+    ask_more: dict[tuple[int, str], Share]
+    level_shares: dict[str, float]
+    change_shares: dict[str, float]
+    """Consecutive actions whose level went up / stayed / went down."""
+    stopped_share: float
+    """Of the drop-outs, the share that pressed stop (the rest walked away)."""
+    dropout_kinds: dict[str, int]
+    visitor_variance: float
+    """Variance over tours of the visitor's mean engagement."""
+    completion_by_tour: dict[str, Share] = field(default_factory=dict)
+
+    @property
+    def first_stop_gap(self) -> float:
+        """Continuation after a MEDIUM/HIGH first stop minus after a LOW one (points of share)."""
+        a, b = self.first_other.share, self.first_low.share
+        return float("nan") if a is None or b is None else a - b
+
+
+def _tally(pairs: Iterable[tuple[object, bool]]) -> dict:
+    counts: dict[object, list[int]] = {}
+    for key, hit in pairs:
+        c = counts.setdefault(key, [0, 0])
+        c[0] += int(hit)
+        c[1] += 1
+    return {key: Share(k, n) for key, (k, n) in sorted(counts.items(), key=lambda kv: str(kv[0]))}
+
+
+def statistics(results: Sequence[SimTour]) -> CalibrationStats:
+    """Summarise simulated tours (ValueError when there are none)."""
+    if not results:
+        raise ValueError("no simulated tours to summarise")
+    n = len(results)
+    stops = [s for r in results for s in r.stops]
+    all_means = [m for r in results for m in r.means]
+    levels = [level_of(m) for m in all_means]
+    ups = same = downs = 0
+    for r in results:
+        idx = [LEVELS.index(level_of(m)) for m in r.means]
+        for a, b in zip(idx, idx[1:]):
+            ups += b > a
+            same += b == a
+            downs += b < a
+    pairs = max(1, ups + same + downs)
+    first = [s for s in stops if s.stop == 1 and s.level is not None]
+    drops = [r for r in results if r.outcome != "ended"]
+    kinds: dict[str, int] = {}
+    for r in drops:
+        kinds[r.drop_kind or "?"] = kinds.get(r.drop_kind or "?", 0) + 1
+    visitor_means = [sum(r.means) / len(r.means) for r in results if r.means]
+    return CalibrationStats(
+        tours=n,
+        completion_rate=sum(r.outcome == "ended" for r in results) / n,
+        exhibits_mean=sum(r.described for r in results) / n,
+        engagement_mean=sum(all_means) / len(all_means) if all_means else float("nan"),
+        continuation_by_stop=_tally((s.stop, s.continued) for s in stops),
+        continuation=_tally(((s.stop, s.level), s.continued) for s in stops if s.level is not None),
+        first_low=_tally((0, s.continued) for s in first if s.level == "LOW").get(0, Share(0, 0)),
+        first_other=_tally((0, s.continued) for s in first if s.level != "LOW").get(0, Share(0, 0)),
+        dropout_by_level=_tally((s.level, not s.continued) for s in stops if s.level is not None),
+        ask_more=_tally(((k, lv), a) for r in results for k, lv, a in r.asked if lv is not None),
+        level_shares={lv: levels.count(lv) / max(1, len(levels)) for lv in LEVELS},
+        change_shares={"up": ups / pairs, "same": same / pairs, "down": downs / pairs},
+        stopped_share=sum(r.outcome == "stopped" for r in drops) / max(1, len(drops)),
+        dropout_kinds=dict(sorted(kinds.items())),
+        visitor_variance=stats_mod.pvariance(visitor_means) if len(visitor_means) > 1 else 0.0,
+        completion_by_tour=_tally((r.tour, r.outcome == "ended") for r in results),
+    )
+
+
+def _pct(x: float | None) -> str:
+    return "   -" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{100 * x:3.0f}%"
+
+
+def format_statistics(s: CalibrationStats) -> str:
+    """The statistics as a plain-text report (paper targets in brackets)."""
+    lines = [
+        f"simulated static tours: {s.tours}",
+        f"completion rate:        {100 * s.completion_rate:.1f}%   [paper: about 18%]",
+        "  per tour: " + ", ".join(f"{t} {_pct(sh.share)} (n={sh.n})" for t, sh in s.completion_by_tour.items()),
+        f"exhibits described:     {s.exhibits_mean:.2f} per tour",
+        f"engagement mean:        {s.engagement_mean:.3f}",
+        "continuation after stop 1: LOW {} (n={}), MEDIUM/HIGH {} (n={}), gap {:.1f} points   [paper: about 20]".format(
+            _pct(s.first_low.share), s.first_low.n, _pct(s.first_other.share), s.first_other.n, 100 * s.first_stop_gap
+        ),
+        "drop-out before the next stop by level: "
+        + ", ".join(f"{lv} {_pct(sh.share)} (n={sh.n})" for lv, sh in s.dropout_by_level.items()),
+        f"drop-outs pressing stop: {_pct(s.stopped_share)} (the rest walk away); during: "
+        + ", ".join(f"{k} {v}" for k, v in s.dropout_kinds.items()),
+        "action levels: " + ", ".join(f"{lv} {_pct(v)}" for lv, v in s.level_shares.items()),
+        "level change between consecutive actions: " + ", ".join(f"{k} {_pct(v)}" for k, v in s.change_shares.items()),
+        f"variance of visitors' mean engagement: {s.visitor_variance:.4f}",
+        "",
+        "continuation per stop (all levels / LOW / MEDIUM / HIGH):",
+    ]
+    for stop, sh in s.continuation_by_stop.items():
+        cells = [_pct(s.continuation.get((stop, lv), Share(0, 0)).share) for lv in LEVELS]
+        lines.append(f"  stop {stop}: {_pct(sh.share)} (n={sh.n:5d})   " + "  ".join(cells))
+    lines.append("")
+    lines.append("visitor asks for more, per stop (LOW / MEDIUM / HIGH):")
+    for stop in sorted({k for k, _ in s.ask_more}):
+        cells = [_pct(s.ask_more.get((stop, lv), Share(0, 0)).share) for lv in LEVELS]
+        lines.append(f"  stop {stop}: " + "  ".join(cells))
+    return "\n".join(lines)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Command line of `python -m pnpy.museum.visitor`."""
+    ap = argparse.ArgumentParser(prog="python -m pnpy.museum.visitor", description=__doc__.splitlines()[0])
+    ap.add_argument("--calibrate", action="store_true", help="simulate static tours and print the statistics")
+    ap.add_argument("--model", default=DEFAULT_MODEL, help="visitor model as module:Class (default: %(default)s)")
+    ap.add_argument("--exhibits", default=None, help="exhibit map (default: plans/museum/exhibits.yaml)")
+    ap.add_argument("--tours", type=int, default=3000, help="how many tours (default: %(default)s)")
+    ap.add_argument("--seed", type=int, default=1, help="random seed (default: %(default)s)")
+    ap.add_argument("--order", default="static", help="static, nearest or appeal (default: %(default)s)")
+    ap.add_argument("--more", default="asked", choices=MORE_RULES, help="when to describe more (default: %(default)s)")
+    ap.add_argument("--compare", action="store_true", help="also compare other exhibit orders and describe-more rules")
+    args = ap.parse_args(argv)
+    if not args.calibrate:
+        ap.print_help()
+        return 2
+    try:
+        params = {"exhibits": args.exhibits} if args.exhibits and args.model == DEFAULT_MODEL else {}
+        model = load_visitor_model(args.model, **params)
+        exhibit_map = load_exhibits(args.exhibits)
+        results = simulate_many(model, exhibit_map, args.tours, args.seed, order=args.order, more=args.more)
+    except (ValueError, KeyError, OSError, PlanError) as exc:
+        print(f"error: {exc}")
+        return 1
+    print(f"model: {args.model}   exhibits: {exhibit_map.source}   order: {args.order}   describe more: {args.more}")
+    print(format_statistics(statistics(results)))
+    if args.compare:
+        print("\nother policies (same visitors' model, same seed): completion, exhibits described, engagement")
+        for order in ("static", "nearest", "appeal"):
+            for rule in MORE_RULES:
+                s = statistics(simulate_many(model, exhibit_map, args.tours, args.seed, order=order, more=rule))
+                print(f"  order {order:8s} describe more {rule:7s} {_pct(s.completion_rate)}  {s.exhibits_mean:.2f}  {s.engagement_mean:.3f}")
+    return 0
