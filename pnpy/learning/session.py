@@ -167,11 +167,12 @@ def MdpState_from_key(key: str) -> MdpState:
 
 
 def static_default(choice: Choice) -> int | None:
-    """The default option of the choice point the candidates belong to, if any.
+    """The plan's default for a conflict among a choice point's options, if it has one.
 
-    A choice point's `default` is an option name, or a list of `{"if": guard, "then": option}`
-    rules with an optional `{"else": option}` (conditional defaults); guards are evaluated on
-    the executor's conditions.
+    The choice point's conditional defaults (`meta["default_rule"]`: (guard, option) pairs,
+    in order) come first: the first whose guard holds on the executor's conditions and whose
+    option is a candidate wins; then its unconditional `default`, if it is a candidate. None
+    means document order.
     """
     plan = choice.executor.plan
     cands = set(choice.candidates)
@@ -179,30 +180,27 @@ def static_default(choice: Choice) -> int | None:
         option_of = {t: name for name, ts in cp.options.items() for t in ts}
         if not cands & set(option_of):
             continue
-        default = resolve_default(cp.default, choice.executor)
-        if default is None:
-            return None
-        for t in choice.candidates:
-            if option_of.get(t) == default:
-                return t
+        wanted = [opt for guard, opt in cp.meta.get("default_rule", ()) if _holds(guard, choice.executor)]
+        if cp.default is not None:
+            wanted.append(cp.default)
+        for option in wanted:
+            for t in choice.candidates:
+                if option_of.get(t) == option:
+                    return t
         return None
     return None
 
 
-def resolve_default(default, executor: Executor) -> str | None:
-    """Evaluate a (possibly conditional) default to an option name."""
-    if default is None or isinstance(default, str):
-        return default
+_GUARDS: dict[str, object] = {}
+
+
+def _holds(guard_text: str, executor: Executor) -> bool:
     from pnpy.guards import parse_guard
 
-    for rule in default:
-        if "if" in rule:
-            guard = parse_guard(str(rule["if"]))
-            if guard.evaluate(executor.conditions.value):
-                return str(rule["then"])
-        elif "else" in rule:
-            return str(rule["else"])
-    return None
+    guard = _GUARDS.get(guard_text)
+    if guard is None:
+        guard = _GUARDS[guard_text] = parse_guard(guard_text)
+    return guard.evaluate(executor.conditions.value)  # type: ignore[attr-defined]
 
 
 class _Episode:
