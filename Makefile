@@ -27,7 +27,7 @@ demo: $(STAMP)
 	$(VENV)/bin/pnpy demo --out out/demo
 
 bench: $(STAMP)
-	$(PY) benchmarks/run_all.py
+	for b in benchmarks/bench_*.py; do echo "== $$b"; $(PY) $$b --quick || exit 1; done
 
 clean:
 	rm -rf $(VENV) out .pytest_cache

@@ -332,8 +332,9 @@ class Executor:
                 return SubPlanExecutable(self, action, sub)
             return self.factory(action, place)
         except Exception as exc:
+            # Keep the token meaningful: a failed placeholder lets `X.fail` transitions fire.
             self._action_raised(place, None, exc, action)
-            return None
+            return FailedExecutable(action, repr(exc))
 
     def _call(self, ex: Executable, kind: str, place: int | None = None) -> None:
         try:
@@ -393,14 +394,39 @@ class Executor:
             self._emit(ActionEvent(self.step_count, kind, action, place, self.path, subplan=sub))
 
 
+class FailedExecutable:
+    """Stands in an action place whose executable could not be made: it has failed."""
+
+    def __init__(self, name: str, reason: str) -> None:
+        self.name = name
+        self.reason = reason
+
+    def start(self) -> None: ...
+
+    def step(self) -> None: ...
+
+    def end(self) -> None: ...
+
+    def interrupt(self) -> None: ...
+
+    def resume(self) -> None: ...
+
+    def fail(self) -> None: ...
+
+    finished = False
+    failed = True
+
+
 class SubPlanExecutable:
     """A sub-plan running in its parent's action place (SEMANTICS.md §6)."""
 
     def __init__(self, parent: Executor, name: str, plan: Plan) -> None:
         self.name = name
+        for_subplan = getattr(parent.factory, "for_subplan", None)
+        factory = for_subplan(name, plan) if for_subplan is not None else parent.factory
         self.child = Executor(
             plan,
-            parent.factory,
+            factory,
             parent.conditions,
             parent.policy,
             parent.strict,

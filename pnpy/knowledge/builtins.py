@@ -1,0 +1,97 @@
+"""Built-in time conditions about running actions, on the run's clock.
+
+Two atom forms, both plain guard atoms (``docs/guards.md``):
+
+* ``timeout_<action>_<sec>`` (PNP's form): true when ``<action>`` is running and has been for
+  at least ``sec`` seconds. ``timeout_goto_A_30``; ``sec`` may have decimals (``timeout_say_2.5``).
+* ``<action>.elapsed>SEC`` and ``<action>.elapsed<SEC``: true when ``<action>`` is running and
+  has been for more (less) than ``SEC`` seconds. Reads well in a guard:
+  ``[goto_A.elapsed>30] goto_A.interrupt``. (``=`` is not an atom character, hence no ``>=``.)
+
+``<action>`` is an executable's full name (``goto_A``) or, when no running executable has that
+name, its action part (``goto`` matches ``goto_A`` and ``goto_B``). With several instances
+running, the one running longest counts. An action that is not running makes both forms false.
+"Running" counts from the latest ``start`` or ``resume``, as the executor's calls say: the
+`ActionClock` learns them from the executor's ``ActionEvent``s.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+from typing import Callable
+
+__all__ = ["ActionClock", "Builtin", "parse_builtin"]
+
+_TIMEOUT = re.compile(r"^timeout_(.+)_(\d+(?:\.\d+)?)$")
+_ELAPSED = re.compile(r"^(.+)\.elapsed([<>])(\d+(?:\.\d+)?)$")
+
+
+@dataclass(frozen=True)
+class Builtin:
+    """A parsed built-in atom: compare ``action``'s running time with ``seconds``."""
+
+    action: str
+    op: str  # ">=" (timeout_), ">" or "<" (elapsed)
+    seconds: float
+
+    def holds(self, elapsed: float | None) -> bool:
+        if elapsed is None:
+            return False
+        if self.op == ">=":
+            return elapsed >= self.seconds
+        if self.op == ">":
+            return elapsed > self.seconds
+        return elapsed < self.seconds
+
+
+def parse_builtin(atom: str) -> Builtin | None:
+    """The built-in an atom names, or None for an ordinary atom."""
+    m = _TIMEOUT.match(atom)
+    if m:
+        return Builtin(m.group(1), ">=", float(m.group(2)))
+    m = _ELAPSED.match(atom)
+    if m:
+        return Builtin(m.group(1), m.group(2), float(m.group(3)))
+    return None
+
+
+def _action_part(name: str) -> str:
+    return name.rpartition("#")[2].split("_", 1)[0]
+
+
+class ActionClock:
+    """When each running action (re)started, learnt from the executor's action events."""
+
+    def __init__(self, now: Callable[[], float]) -> None:
+        self._now = now
+        self._running: dict[tuple[str, int], tuple[str, float]] = {}
+
+    def on_event(self, event: object) -> None:
+        """Track ``start``/``resume`` (running from now) and ``end``/``interrupt``/``fail``/``error``."""
+        kind = getattr(event, "kind", None)
+        if kind is None or not hasattr(event, "place"):
+            return
+        key = (event.plan, event.place)  # type: ignore[attr-defined]
+        if kind in ("start", "resume"):
+            self._running[key] = (event.action, self._now())  # type: ignore[attr-defined]
+        elif kind in ("end", "interrupt", "fail"):
+            self._running.pop(key, None)
+
+    def clear(self) -> None:
+        self._running.clear()
+
+    def elapsed(self, action: str, now: float) -> float | None:
+        """Seconds the longest-running instance of ``action`` has run, or None if none runs."""
+        best: float | None = None
+        for name, since in self._running.values():
+            if name == action:
+                best = since if best is None else min(best, since)
+        if best is None:
+            for name, since in self._running.values():
+                if _action_part(name) == action:
+                    best = since if best is None else min(best, since)
+        return None if best is None else now - best
+
+    def running(self) -> list[str]:
+        return [name for name, _ in self._running.values()]

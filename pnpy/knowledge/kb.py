@@ -1,0 +1,181 @@
+"""The knowledge base: what the executor asks when a guard names an external atom.
+
+An atom's value is looked up, once per step, in this order:
+
+1. built-ins: ``timeout_<action>_<sec>``, ``<action>.elapsed>SEC`` / ``<action>.elapsed<SEC``
+   (`pnpy.knowledge.builtins`), on the run's clock;
+2. events: an event that was posted and has not expired is true, and is *consumed* by the step
+   that reads it (it is gone from the next step on); a known event that is not pending is false;
+3. fluents: true, false or unknown (None); a fluent older than its staleness limit is unknown;
+4. sources, in the order added (`pnpy.knowledge.sources`): the first that knows (not None) wins;
+   a source that raises or blocks counts as unknown;
+5. otherwise unknown -- or false with ``closed_world=True``.
+
+Unknown is a value of its own: the guard language (Kleene logic, `pnpy.guards`) makes a guard
+over an unknown atom not hold, so neither ``[obstacle]`` nor ``[not obstacle]`` fires until
+someone knows. Values are frozen for the length of a step (sub-plans stepping inside their
+parent's step see the same values, and consume the same events). ``set``, ``forget`` and
+``post`` are safe to call from any thread (a ROS callback).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import threading
+from typing import Any, Iterable
+
+from pnpy.clock import Clock, VirtualClock
+from pnpy.knowledge.builtins import ActionClock, Builtin, parse_builtin
+from pnpy.knowledge.sources import Source, guard_source
+
+__all__ = ["KnowledgeBase"]
+
+log = logging.getLogger("pnpy.knowledge")
+
+_NOT_BUILTIN = Builtin("", "", 0.0)
+
+
+class KnowledgeBase:
+    """Fluents, events and built-ins for guards; a `ConditionSource` and an executor observer."""
+
+    def __init__(
+        self,
+        clock: Clock | None = None,
+        closed_world: bool = False,
+        staleness: float | None = None,
+        event_ttl: float | None = None,
+        sources: Iterable[Any] = (),
+        source_timeout: float = 0.05,
+        fluents: dict[str, bool | None] | None = None,
+    ) -> None:
+        self.clock: Clock = clock or VirtualClock()
+        self.closed_world = closed_world
+        self.staleness = staleness
+        """Default age (seconds) after which a fluent becomes unknown; None: never."""
+        self.event_ttl = event_ttl
+        """Default life of an unread event (seconds); None: until read."""
+        self.source_timeout = source_timeout
+        self.actions = ActionClock(self._now_for_events)
+        self._lock = threading.Lock()
+        self._fluents: dict[str, tuple[bool | None, float, float | None]] = {}
+        self._events: dict[str, float] = {}
+        self._event_names: set[str] = set()
+        self._sources: list[Source] = []
+        self._steppers: list[Any] = []
+        for s in sources:
+            self.add_source(s)
+        self._builtins: dict[str, Builtin] = {}
+        self._cache: dict[str, bool | None] = {}
+        self._step: int | None = None
+        self._now = self.clock.now()
+        for name, value in (fluents or {}).items():
+            self.set(name, value)
+
+    # -- writing (any thread) ----------------------------------------------------------------
+
+    def set(self, name: str, value: bool | None, max_age: float | None = None) -> None:
+        """Set fluent ``name`` (None: unknown) as of now; ``max_age`` overrides the staleness."""
+        if value is not None and not isinstance(value, bool):
+            raise TypeError(f"fluent {name!r} must be True, False or None, not {value!r}")
+        with self._lock:
+            self._fluents[name] = (value, self.clock.now(), max_age)
+
+    def forget(self, name: str) -> None:
+        """Make fluent ``name`` unknown."""
+        with self._lock:
+            self._fluents.pop(name, None)
+
+    def post(self, name: str, ttl: float | None = None) -> None:
+        """Post event ``name``: true for the first step that reads it, within ``ttl`` seconds."""
+        life = self.event_ttl if ttl is None else ttl
+        with self._lock:
+            self._event_names.add(name)
+            self._events[name] = math.inf if life is None else self.clock.now() + life
+
+    def declare_event(self, name: str) -> None:
+        """Make ``name`` an event (false while not posted) before anything posts it."""
+        with self._lock:
+            self._event_names.add(name)
+
+    def add_source(self, source: Any) -> None:
+        """Ask ``source`` about atoms the knowledge base does not know (see the module doc)."""
+        self._sources.append(guard_source(source, self.source_timeout))
+        if callable(getattr(source, "begin_step", None)):
+            self._steppers.append(source)
+
+    # -- reading -------------------------------------------------------------------------------
+
+    def fluent(self, name: str) -> bool | None:
+        """A fluent's current value (None if unknown or stale), outside the step cache."""
+        with self._lock:
+            return self._fluent(name, self.clock.now())
+
+    def pending_events(self) -> list[str]:
+        with self._lock:
+            return sorted(self._events)
+
+    # -- the executor's condition protocol ------------------------------------------------------
+
+    def begin_step(self, step: int) -> None:
+        """A new step: freeze the time, forget last step's answers, drop expired events."""
+        if step == self._step:
+            return  # a sub-plan's step inside its parent's: same step, same answers
+        self._step = step
+        self._now = self.clock.now()
+        self._cache.clear()
+        for source in self._steppers:
+            try:
+                source.begin_step(step)
+            except Exception:
+                log.warning("condition source %r raised in begin_step; ignored", source, exc_info=True)
+        with self._lock:
+            expired = [e for e, until in self._events.items() if until < self._now]
+            for e in expired:
+                del self._events[e]
+
+    def value(self, atom: str) -> bool | None:
+        """The atom's value this step (see the module docstring for the order)."""
+        cache = self._cache
+        if atom in cache:
+            return cache[atom]
+        result = self._lookup(atom)
+        cache[atom] = result
+        return result
+
+    def _lookup(self, atom: str) -> bool | None:
+        builtin = self._builtins.get(atom)
+        if builtin is None:
+            builtin = parse_builtin(atom) or _NOT_BUILTIN
+            self._builtins[atom] = builtin
+        if builtin is not _NOT_BUILTIN:
+            return builtin.holds(self.actions.elapsed(builtin.action, self._now))
+        with self._lock:
+            if atom in self._event_names:
+                until = self._events.pop(atom, None)
+                return until is not None and until >= self._now
+            if atom in self._fluents:
+                return self._fluent(atom, self._now)
+        for source in self._sources:
+            value = source.value(atom)
+            if value is not None:
+                return value
+        return False if self.closed_world else None
+
+    def _fluent(self, name: str, now: float) -> bool | None:
+        entry = self._fluents.get(name)
+        if entry is None:
+            return None
+        value, stamp, max_age = entry
+        limit = self.staleness if max_age is None else max_age
+        if limit is not None and now - stamp > limit:
+            return None
+        return value
+
+    # -- observer: action start times for the built-ins ----------------------------------------
+
+    def on_event(self, event: object) -> None:
+        self.actions.on_event(event)
+
+    def _now_for_events(self) -> float:
+        return self.clock.now()

@@ -1,0 +1,154 @@
+"""The JSONL event log: one JSON object per event, one event per line.
+
+```
+{"event":"run_started","t":0.0,"plan":"tour","source":"plans/tour.pnml","policy":"static","marking":{"init":1},"meta":{}}
+{"event":"action_started","t":0.0,"step":1,"plan":"tour","action":"goto_A","place":"p2","params":{"target":"A"},"subplan":false}
+{"event":"marking_changed","t":0.0,"step":1,"plan":"tour","changes":{"init":0,"p2":1},"fired":["t1"],"chosen_by":{}}
+{"event":"action_ended","t":2.0,"step":21,"plan":"tour","action":"goto_A","place":"p2","status":"finished","reason":null,"duration":2.0,"subplan":false}
+{"event":"run_ended","t":4.0,"step":41,"plan":"tour","result":"goal","outcome":"goal"}
+```
+
+The marking is logged as changes (``marking_changed``: the transitions a step fired, and the
+new counts of the places that changed), never as snapshots; ``step_done`` and
+``transition_taken`` (the same firings, one line each) are left out unless asked for. Lines are buffered (256 at a time) and flushed at the end of a run and on close, so logging
+costs little; ``flush_every=N`` writes and flushes every N lines, for a log tailed live.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from json.encoder import encode_basestring
+from pathlib import Path
+from typing import Any, Iterable, TextIO
+
+from pnpy.monitors.events import RunEnded, RunEvent, StepDone, TransitionTaken, event_name, to_dict
+
+__all__ = ["JsonlLog", "encode_event", "read_jsonl"]
+
+
+class JsonlLog:
+    """Writes every event to a JSONL file (or open text stream)."""
+
+    def __init__(
+        self,
+        target: str | Path | TextIO,
+        exclude: Iterable[type] = (StepDone, TransitionTaken),
+        flush_every: int = 0,
+    ) -> None:
+        if isinstance(target, (str, Path)):
+            path = Path(target)
+            if path.parent and not path.parent.exists():
+                path.parent.mkdir(parents=True, exist_ok=True)
+            self._stream: TextIO = open(path, "w", encoding="utf-8")
+            self._owned = True
+        else:
+            self._stream = target
+            self._owned = False
+        self.exclude = tuple(exclude)
+        self.flush_every = flush_every
+        self.lines = 0
+        self._wanted: dict[type, bool] = {}
+        self._buffer: list[str] = []
+        self._batch = flush_every if flush_every > 0 else 256
+
+    def on_event(self, ev: object) -> None:
+        kind = type(ev)
+        wanted = self._wanted.get(kind)
+        if wanted is None:
+            wanted = self._wanted[kind] = isinstance(ev, RunEvent) and not isinstance(ev, self.exclude)
+        if not wanted:
+            return
+        buf = self._buffer
+        buf.append(encode_event(ev))  # type: ignore[arg-type]
+        self.lines += 1
+        if kind is RunEnded or len(buf) >= self._batch:
+            self.flush()
+
+    def flush(self) -> None:
+        """Write the buffered lines and flush the stream."""
+        if self._buffer:
+            self._stream.write("".join(self._buffer))
+            self._buffer.clear()
+        self._stream.flush()
+
+    def close(self) -> None:
+        if self._stream.closed:
+            return
+        self.flush()
+        if self._owned:
+            self._stream.close()
+
+
+_ENCODE = json.JSONEncoder(separators=(",", ":"), default=lambda o: _fallback(o), allow_nan=False).encode
+_SHAPES: dict[type, tuple[str, tuple[tuple[str, str], ...]]] = {}
+
+
+def encode_event(ev: RunEvent) -> str:
+    """One event as one JSON line (with its newline), ``event`` first.
+
+    Same result as ``json.dumps(to_dict(ev))``, about twice as fast: the scalars, short dicts
+    and lists events carry are written directly, anything else by the json module. A
+    non-finite float (which JSON cannot hold) is written as null.
+    """
+    shape = _SHAPES.get(type(ev))
+    if shape is None:
+        names = tuple(to_dict(ev))[1:]
+        shape = _SHAPES[type(ev)] = ('{"event":"' + event_name(ev) + '"', tuple((f, ',"' + f + '":') for f in names))
+    head, fields = shape
+    parts = [head]
+    append = parts.append
+    for name, key in fields:
+        append(key)
+        v = getattr(ev, name)
+        tv = type(v)  # the scalars inline: most fields are, and a call per field adds up
+        if tv is str:
+            append(encode_basestring(v))
+        elif v is None:
+            append("null")
+        elif tv is int:
+            append(int.__repr__(v))
+        elif tv is float and v - v == 0.0:  # finite
+            append(float.__repr__(v))
+        else:
+            append(_value(v))
+    append("}\n")
+    return "".join(parts)
+
+
+def _value(v: Any) -> str:
+    """JSON text of one value (see `encode_event`)."""
+    tv = type(v)
+    if tv is str:
+        return encode_basestring(v)
+    if v is None:
+        return "null"
+    if tv is bool:
+        return "true" if v else "false"
+    if tv is int:
+        return int.__repr__(v)
+    if tv is float:
+        return float.__repr__(v) if math.isfinite(v) else "null"
+    if tv is dict:
+        if not v:
+            return "{}"
+        if all(type(k) is str for k in v):
+            return "{" + ",".join(encode_basestring(k) + ":" + _value(x) for k, x in v.items()) + "}"
+    elif tv is tuple or tv is list:
+        return "[" + ",".join(_value(x) for x in v) + "]"
+    try:
+        return _ENCODE(v)
+    except ValueError:  # NaN/inf inside something exotic
+        return encode_basestring(repr(v))
+
+
+def _fallback(obj: Any) -> Any:
+    if isinstance(obj, (set, frozenset, tuple)):
+        return list(obj)
+    return repr(obj)
+
+
+def read_jsonl(path: str | Path) -> list[dict[str, Any]]:
+    """The events of a JSONL log, in order (for tests and reports)."""
+    with open(path, encoding="utf-8") as f:
+        return [json.loads(line) for line in f if line.strip()]

@@ -1,0 +1,131 @@
+"""``pnpy run``: run a plan with bound actions, on a wall or virtual clock.
+
+    pnpy run PLAN --actions BINDINGS [--rate HZ] [--virtual-clock] [--log FILE.jsonl]
+             [--max-seconds S] [--store FILE.sqlite] [--quiet] [--transitions]
+
+Exit status: 0 the plan reached a goal; 3 it ended in a fail place or was stopped by
+``--max-seconds`` or a deadlock (the outcome is printed); 1 the plan or the bindings are wrong
+(one ``file:line:col: message`` line); 2 bad usage; 130 Ctrl-C (running actions are interrupted,
+the log and the store are written first).
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+from typing import Any
+
+__all__ = ["cmd_run", "register"]
+
+EXIT_OK, EXIT_ERROR, EXIT_USAGE, EXIT_PLAN_FAILED, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
+VIRTUAL_DEFAULT_MAX_SECONDS = 3600.0
+
+
+def register(subparsers: Any) -> None:
+    """Add the ``run`` sub-command to the ``pnpy`` parser."""
+    p = subparsers.add_parser(
+        "run",
+        help="run a plan with bound actions (wall or virtual clock)",
+        description="Run PLAN with the action implementations BINDINGS names. Exit 0 on a goal, "
+        "3 on a fail outcome, 1 on a plan or bindings error, 130 on Ctrl-C.",
+    )
+    p.add_argument("plan", metavar="PLAN")
+    p.add_argument("--actions", required=True, metavar="BINDINGS", help="bindings file (YAML): action name or glob -> implementation")
+    p.add_argument("--rate", type=float, default=10.0, metavar="HZ", help="steps per second (default 10); the virtual clock's dt is 1/HZ")
+    p.add_argument("--virtual-clock", action="store_true", help="simulated time: no waiting, reproducible")
+    p.add_argument("--log", metavar="FILE.jsonl", help="write every event as JSON lines")
+    p.add_argument(
+        "--max-seconds",
+        type=float,
+        metavar="S",
+        help=f"stop after S clock seconds (outcome time-limit); default: none, {VIRTUAL_DEFAULT_MAX_SECONDS:.0f} with --virtual-clock",
+    )
+    p.add_argument("--store", metavar="FILE.sqlite", help="record the run as an episode of this episode store")
+    p.add_argument("--strict", action="store_true", help="upstream goal/fail rule (all goal places exactly marked)")
+    p.add_argument("-q", "--quiet", action="store_true", help="print only the result line")
+    p.add_argument("--transitions", action="store_true", help="also print every transition fired")
+    p.add_argument("--log-level", default="WARNING", help="Python logging level for actions and conditions (default WARNING)")
+    p.set_defaults(func=cmd_run)
+
+
+def _usage(message: str) -> Exception:
+    from pnpy.cli import UsageError
+
+    return UsageError(message)
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    """The ``run`` command (see the module docstring)."""
+    from pnpy.actions.adapter import bind
+    from pnpy.actions.bindings import load_bindings
+    from pnpy.clock import VirtualClock, WallClock
+    from pnpy.knowledge.kb import KnowledgeBase
+    from pnpy.loader import load_plan
+    from pnpy.monitors.console import ConsoleMonitor
+    from pnpy.monitors.jsonl import JsonlLog
+    from pnpy.monitors.recorder import EpisodeRecorder
+    from pnpy.runner import Runner
+
+    if not args.rate > 0:
+        raise _usage(f"--rate must be > 0, got {args.rate}")
+    if args.max_seconds is not None and not args.max_seconds > 0:
+        raise _usage(f"--max-seconds must be > 0, got {args.max_seconds}")
+    level = getattr(logging, str(args.log_level).upper(), None)
+    if not isinstance(level, int):
+        raise _usage(f"--log-level {args.log_level!r} is not a logging level")
+    logging.basicConfig(level=level, stream=sys.stderr, format="%(levelname)s %(name)s: %(message)s")
+
+    plan = load_plan(args.plan)
+    bindings = load_bindings(args.actions)
+    clock = VirtualClock(dt=1.0 / args.rate) if args.virtual_clock else WallClock(rate=args.rate)
+    cfg = bindings.conditions
+    kb = KnowledgeBase(clock, closed_world=cfg.closed_world, fluents=dict(cfg.fluents))
+    factory = bind(plan, bindings, clock, kb)  # every binding error before anything runs
+    max_seconds = args.max_seconds
+    if max_seconds is None and args.virtual_clock:
+        max_seconds = VIRTUAL_DEFAULT_MAX_SECONDS
+
+    sinks: list[Any] = []
+    if not args.quiet:
+        sinks.append(ConsoleMonitor(sys.stdout, transitions=args.transitions))
+    if args.log:
+        try:
+            sinks.append(JsonlLog(args.log))
+        except OSError as exc:
+            raise _usage(f"--log {args.log}: {exc.strerror}") from None
+    store = None
+    if args.store:
+        from pnpy.learning.store import EpisodeStore, StoreError
+
+        try:
+            store = EpisodeStore(args.store)
+        except StoreError as exc:
+            for s in sinks:
+                _close(s)
+            raise _usage(f"--store: {exc}") from None
+        sinks.append(EpisodeRecorder(store))
+
+    runner = Runner(plan, factory, clock, sinks, kb, strict=args.strict, meta={"clock": "virtual" if args.virtual_clock else "wall", "rate": args.rate})
+    try:
+        result = runner.run(max_seconds=max_seconds, handle_sigint=True)
+    finally:
+        runner.monitors.close()
+        if store is not None:
+            store.close()
+
+    took = f"step {result.steps}, {result.duration:.2f} s"
+    if result.interrupted:
+        print(f"interrupted ({took}): running actions were interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    if result.reached_goal:
+        print(f"goal reached: {result.outcome} ({took})")
+        return EXIT_OK
+    print(f"plan failed: outcome {result.outcome} ({took})")
+    return EXIT_PLAN_FAILED
+
+
+def _close(sink: Any) -> None:
+    closer = getattr(sink, "close", None)
+    if callable(closer):
+        closer()
