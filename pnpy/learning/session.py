@@ -93,19 +93,29 @@ class LearningSession:
         self._episode: _Episode | None = None
         self.completed: list[list[Step]] = []
         self.keep_history = False
+        self.learn = True
+        """Whether steps are given to the agent (off: record only, e.g. a static phase)."""
 
     # -- episodes -------------------------------------------------------------------------
 
-    def begin_episode(self, executor: Executor, t: float = 0.0) -> None:
-        """Attach to an executor about to run one episode of one of the deployment's plans."""
+    def begin_episode(
+        self, executor: Executor, t: float = 0.0, episode_id: int | Callable[[], int | None] | None = None
+    ) -> None:
+        """Attach to an executor about to run one episode of one of the deployment's plans.
+
+        With a store, the session writes the episode's steps: into its own new episode, or
+        into `episode_id` (a number, or a callable read when steps are written) when another
+        observer, such as the episode recorder, owns the episode.
+        """
         if executor.plan.name not in self.deployment.plans:
             raise ValueError(f"plan {executor.plan.name!r} is not part of this deployment")
         executor.policy = _SessionPolicy(self, executor)
-        executor.observers.append(_SessionTracker(self))
-        episode_id = None
-        if self.store is not None:
+        # First in line: the last step is written before other observers close the episode.
+        executor.observers.insert(0, _SessionTracker(self))
+        owns = episode_id is None and self.store is not None
+        if owns:
             episode_id = self.store.begin_episode(executor.plan.name, self.policy_name, t)
-        self._episode = _Episode(self, executor, episode_id)
+        self._episode = _Episode(self, executor, episode_id, owns)
 
     def end_episode(self, t: float = 0.0) -> list[Step]:
         """Close the episode (called after the executor stopped): flush, learn, store."""
@@ -113,7 +123,7 @@ class LearningSession:
         if ep is None:
             return []
         ep.finish(t)
-        if self.policy_name == "ucbvi":
+        if self.policy_name == "ucbvi" and self.learn:
             self.agent.end_episode()
         self._episode = None
         if self.keep_history:
@@ -206,11 +216,15 @@ def _holds(guard_text: str, executor: Executor) -> bool:
 class _Episode:
     """The steps of one run in progress."""
 
-    def __init__(self, session: LearningSession, executor: Executor, episode_id: int | None) -> None:
+    def __init__(
+        self, session: LearningSession, executor: Executor, episode_id: int | Callable[[], int | None] | None, owns: bool
+    ) -> None:
         self.session = session
         self.executor = executor
         self.plan = executor.plan.name
-        self.episode_id = episode_id
+        self._episode_id = episode_id
+        self.owns = owns
+        self.finished = False
         dep = session.deployment
         self.state = dep.state(self.plan, executor.marking, dep.initial_previous, dep.initial_level)
         self.h = 0
@@ -220,6 +234,11 @@ class _Episode:
         self.pending_end: tuple[tuple[int, ...], int, str] | None = None
         self.last_level = dep.initial_level
         self.clock: Callable[[], float] = lambda: 0.0
+
+    @property
+    def episode_id(self) -> int | None:
+        eid = self._episode_id
+        return eid() if callable(eid) else eid
 
     @property
     def state_id(self) -> int:
@@ -274,7 +293,7 @@ class _Episode:
         session = self.session
         dep = session.deployment
         assert step.next_state is not None
-        if step.h < dep.horizon:
+        if step.h < dep.horizon and session.learn:
             session.agent.observe(
                 step.h,
                 dep.encode(step.state),
@@ -283,19 +302,29 @@ class _Episode:
                 dep.encode(step.next_state),
                 terminal=terminal != NO_TERMINAL,
             )
-        if session.store is not None and self.episode_id is not None:
+        episode_id = self.episode_id
+        if session.store is not None and episode_id is not None:
             session.store.record_step(
-                self.episode_id, step.h, step.state.key(), step.action, step.next_state.key(), step.reward, step.policy, step.t
+                episode_id, step.h, step.state.key(), step.action, step.next_state.key(), step.reward, step.policy, step.t
             )
         self.state = step.next_state
 
-    def finish(self, t: float) -> None:
+    def flush_last(self) -> str:
+        """Write the last step with the run's terminal outcome (once); returns the outcome."""
         ex = self.executor
         outcome = ex.outcome if ex.status != "running" else "aborted"
-        terminal = outcome if outcome in self.session.deployment.terminals else NO_TERMINAL
-        self._flush(terminal)
-        if self.session.store is not None and self.episode_id is not None:
-            self.session.store.end_episode(self.episode_id, outcome or "aborted", t)
+        if not self.finished:
+            self.finished = True
+            terminal = outcome if outcome in self.session.deployment.terminals else NO_TERMINAL
+            self._flush(terminal)
+        return outcome or "aborted"
+
+    def finish(self, t: float) -> None:
+        """The episode is over: last step written, an episode the session owns ended at `t`."""
+        outcome = self.flush_last()
+        episode_id = self.episode_id
+        if self.owns and self.session.store is not None and episode_id is not None:
+            self.session.store.end_episode(episode_id, outcome, t)
 
 
 class _SessionTracker:
@@ -306,7 +335,13 @@ class _SessionTracker:
 
     def on_event(self, event: object) -> None:
         ep = self.session.episode
-        if ep is None or not isinstance(event, ActionEvent) or event.subplan:
+        if ep is None:
+            return
+        if isinstance(event, PlanEnded):
+            if event.plan == ep.executor.path:
+                ep.flush_last()
+            return
+        if not isinstance(event, ActionEvent) or event.subplan:
             return
         if event.action not in self.session.deployment.action_id:
             return

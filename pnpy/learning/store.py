@@ -241,8 +241,16 @@ class EpisodeStore:
     """
 
     def __init__(
-        self, path: str | os.PathLike[str], *, read_only: bool = False, timeout: float = 10.0
+        self,
+        path: str | os.PathLike[str],
+        *,
+        read_only: bool = False,
+        timeout: float = 10.0,
+        power_safe: bool = True,
     ) -> None:
+        """`power_safe=False` keeps every commit safe from a killed process but not from a
+        power cut (SQLite's synchronous=NORMAL in WAL mode): much faster for simulations."""
+        self._power_safe = power_safe
         self._path = Path(path)
         self._read_only = read_only
         self._lock = threading.RLock()
@@ -325,7 +333,8 @@ class EpisodeStore:
         conn = self._live()
         self._check_header(*self._header())
         conn.execute("PRAGMA journal_mode = WAL")
-        conn.execute("PRAGMA synchronous = FULL")  # a commit survives power loss, not just a kill
+        # FULL: a commit survives power loss, not just a kill; NORMAL: a kill only.
+        conn.execute(f"PRAGMA synchronous = {'FULL' if self._power_safe else 'NORMAL'}")
         conn.execute("PRAGMA foreign_keys = ON")
         with self._transaction():
             # Re-read inside the write lock: another writer may have migrated meanwhile.

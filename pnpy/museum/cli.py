@@ -1,0 +1,94 @@
+"""`pnpy study` (the simulated museum deployment) and `pnpy report` (tables and figures)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    from pnpy.museum.study import StudyConfig, TOURS_PER_WEEK
+
+    d = StudyConfig(out=Path("."))
+    p = sub.add_parser("study", help="simulate the museum deployment: static, learning, verification")
+    p.add_argument("--out", required=True, help="folder for the episode store, summary.json and figures")
+    p.add_argument("--static", type=int, default=d.static, help=f"static-policy tours (default {d.static}, 103 days)")
+    p.add_argument(
+        "--learning", type=int, default=d.learning, help=f"UCBVI tours (default {d.learning}: 8 weeks of {TOURS_PER_WEEK:.0f})"
+    )
+    p.add_argument("--verification", type=int, default=d.verification, help=f"static tours after learning (default {d.verification})")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--visitor-model", default=d.visitor_model, metavar="MODULE:CLASS")
+    p.add_argument("--plans", nargs="+", default=d.plans, metavar="PLAN", help="the deployment's plans (default: the museum tours)")
+    p.add_argument("--exhibits", help="exhibit map (default plans/museum/exhibits.yaml)")
+    p.add_argument("--sigma", type=float, default=d.sigma, help="UCBVI bonus parameter (default 20, as the paper)")
+    init = p.add_mutually_exclusive_group()
+    init.add_argument("--optimistic", dest="optimistic", action="store_true", default=True,
+                      help="untried pairs start at Q=H-h (default: explores beyond the static data)")
+    init.add_argument("--paper-init", dest="optimistic", action="store_false",
+                      help="untried pairs keep Q=0, as the paper's sparse update (see docs/learning.md)")
+    p.add_argument("--policy", default="ucbvi", choices=["ucbvi", "greedy", "random", "static"],
+                   help="the policy of the learning phase (default ucbvi)")
+    p.add_argument("--no-figures", action="store_true")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_study)
+
+    r = sub.add_parser("report", help="table and figures from any episode store")
+    r.add_argument("store")
+    r.add_argument("--out", help="folder for the figures")
+    r.add_argument("--plans", nargs="+", help="the deployment's plans, to count admissible pairs (default: the museum tours)")
+    r.set_defaults(func=cmd_report)
+
+
+def cmd_study(args: argparse.Namespace) -> int:
+    from pnpy.museum.study import StudyConfig, run_study
+
+    for name in ("static", "learning", "verification"):
+        if getattr(args, name) < 0:
+            from pnpy.cli import UsageError
+
+            raise UsageError(f"--{name} must not be negative")
+    cfg = StudyConfig(
+        out=Path(args.out),
+        static=args.static,
+        learning=args.learning,
+        verification=args.verification,
+        seed=args.seed,
+        visitor_model=args.visitor_model,
+        plans=list(args.plans),
+        exhibits=args.exhibits,
+        sigma=args.sigma,
+        optimistic=args.optimistic,
+        learned_policy=args.policy,
+        figures=not args.no_figures,
+        progress=not args.quiet,
+    )
+    result = run_study(cfg)
+    print(result.table)
+    s = result.summary
+    print(f"\n{sum(p['tours'] for p in s['phases'].values())} tours in {result.seconds:.1f} s ({s['tours_per_second']} tours/s)")
+    print(f"wrote {result.store}, {Path(args.out) / 'summary.json'}")
+    for f in result.figures:
+        print(f"wrote {f}")
+    return 0
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    from pnpy.learning.store import EpisodeStore
+    from pnpy.museum.study import default_plan, summarise
+
+    plans = args.plans or ([str(default_plan())] if default_plan().exists() else None)
+    admissible = None
+    if plans:
+        from pnpy.learning.mdp import load_deployment
+
+        admissible = load_deployment(plans).admissible_pairs()
+    with EpisodeStore(args.store, read_only=True) as store:
+        summary, table = summarise(store, admissible)
+        print(table)
+        if args.out:
+            from pnpy.report.figures import write_figures
+
+            for f in write_figures(store, args.out, admissible):
+                print(f"wrote {f}")
+    return 0

@@ -1,0 +1,121 @@
+"""Simulating tours: the real executor, rules and monitors with simulated actions and visitors.
+
+`TourSimulator.run_tour(plan_name, policy_session, t0)` runs one tour of the deployment on a
+virtual clock: the plan's simulated actions take their nominal time, the visitor model
+produces engagement samples and events, the engagement monitor averages them per action, the
+learning session records the MDP steps, and the episode recorder writes everything to the
+store. Nothing is short-cut: the token game, execution rules (stop, walk-away) and monitors
+are those a robot runs.
+"""
+
+from __future__ import annotations
+
+import random
+from dataclasses import dataclass
+from typing import Any
+
+from pnpy.actions.bindings import Bindings
+from pnpy.clock import VirtualClock
+from pnpy.knowledge.kb import KnowledgeBase
+from pnpy.learning.session import LearningSession
+from pnpy.monitors.engagement import EngagementMonitor
+from pnpy.monitors.recorder import EpisodeRecorder
+from pnpy.museum.actions import SIMULATED, use_world
+from pnpy.museum.exhibits import ExhibitMap
+from pnpy.museum.visitor import VisitorModel
+from pnpy.museum.world import MuseumWorld
+from pnpy.runner import Runner
+
+FLUENTS = ("visitorAsked", "stopPressed", "visitorLeft")
+
+
+@dataclass(frozen=True)
+class TourResult:
+    plan: str
+    outcome: str | None
+    exhibits: int
+    actions: int
+    engagement_mean: float | None
+    seconds: float
+
+
+class MonitorRecords:
+    """The engagement monitor's records as the learning session reads them."""
+
+    def __init__(self, monitor: EngagementMonitor) -> None:
+        self.monitor = monitor
+
+    def record_for(self, place: int, action: str) -> tuple[float | None, str | None] | None:
+        last = self.monitor.last
+        if last is not None and last.action == action:
+            return last.mean, last.level
+        for rec in reversed(self.monitor.records):
+            if rec.action == action:
+                return rec.mean, rec.level
+        return None
+
+
+class TourSimulator:
+    """Runs tours of a deployment's plans against a visitor model."""
+
+    def __init__(
+        self,
+        session: LearningSession,
+        exhibits: ExhibitMap,
+        model: VisitorModel,
+        seed: int = 0,
+        store: Any = None,
+        dt: float = 1.0,
+        max_seconds: float = 4 * 3600.0,
+    ) -> None:
+        self.session = session
+        self.exhibits = exhibits
+        self.model = model
+        self.rng = random.Random(seed)
+        self.store = store
+        self.dt = dt
+        self.max_seconds = max_seconds
+        self.bindings = Bindings.of(dict(SIMULATED), timeout=900.0)
+
+    def run_tour(self, plan_name: str, t0: float = 0.0, meta: dict[str, Any] | None = None) -> TourResult:
+        """Simulate one tour of `plan_name` starting at simulated time `t0`."""
+        plan = self.session.deployment.plans[plan_name]
+        clock = VirtualClock(dt=self.dt, start=t0)
+        world = MuseumWorld(self.exhibits, self.model, plan_name, self.rng, t0)
+        kb = KnowledgeBase(clock, fluents={name: False for name in FLUENTS})
+        world.kb = kb
+        use_world(world)
+        monitor = EngagementMonitor(world.source, clock)
+        observers: list[Any] = [monitor]
+        recorder = None
+        if self.store is not None:
+            recorder = EpisodeRecorder(self.store, policy=self.session.policy_name, meta=meta)
+            observers.append(recorder)
+        runner = Runner(plan, self.bindings, clock, observers, conditions=kb, meta=meta)
+        self.session.engagement = MonitorRecords(monitor)
+        self.session.begin_episode(runner.executor, t0, episode_id=_EpisodeId(recorder))
+        try:
+            result = runner.run(max_seconds=self.max_seconds)
+        finally:
+            steps = self.session.end_episode(clock.now())
+            use_world(None)
+        means = [r.mean for r in monitor.records if r.mean is not None]
+        visited = sum(1 for s in steps if s.action == "describeExhibit")
+        return TourResult(
+            plan_name,
+            result.outcome,
+            visited,
+            len(steps),
+            sum(means) / len(means) if means else None,
+            clock.now() - t0,
+        )
+
+
+class _EpisodeId:
+    """The recorder's current episode id, read when the session writes a step."""
+
+    def __init__(self, recorder: EpisodeRecorder | None) -> None:
+        self.recorder = recorder
+
+    def __call__(self) -> int | None:
+        return self.recorder.episode_id if self.recorder is not None else None

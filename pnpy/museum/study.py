@@ -1,0 +1,185 @@
+"""The simulated deployment of the paper: a static phase, learning with UCBVI, verification.
+
+`run_study(StudyConfig(...))` simulates every tour with the full executor (see `sim.py`),
+writes all episodes to one SQLite store, and summarises each phase like the paper's
+evaluation: tours, exhibits visited, completion, engagement, the learning phase's change
+relative to static, and how much of the admissible state-action space was explored.
+
+- static: the plans' default policy (the museum's fixed tour), as the paper's first 103 days;
+- learning: UCBVI whose counts are warm-started from the static episodes in the store;
+- verification: the static policy again.
+"""
+
+from __future__ import annotations
+
+import json
+import random
+import sys
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+TOURS_PER_WEEK = 2300 / (103 / 7)
+"""The museum's rate in the static deployment: 2,300 tours in 103 days."""
+
+PHASES = ("static", "learning", "verification")
+TOURS = ("death", "tools", "religion", "art")
+
+
+@dataclass
+class StudyConfig:
+    out: Path
+    static: int = 2300
+    learning: int = round(8 * TOURS_PER_WEEK)
+    verification: int = round(2 * TOURS_PER_WEEK)
+    seed: int = 0
+    visitor_model: str = "pnpy.museum.visitor:DefaultVisitorModel"
+    plans: list[str] = field(default_factory=lambda: [str(default_plan())])
+    exhibits: str | None = None
+    sigma: float = 20.0
+    optimistic: bool = True
+    learned_policy: str = "ucbvi"
+    figures: bool = True
+    progress: bool = True
+
+
+def default_plan() -> Path:
+    return Path(__file__).resolve().parents[2] / "plans" / "museum" / "tour.yaml"
+
+
+@dataclass
+class StudyResult:
+    summary: dict[str, Any]
+    table: str
+    figures: list[Path]
+    store: Path
+    seconds: float
+
+
+def run_study(cfg: StudyConfig, echo: Callable[[str], None] = print) -> StudyResult:
+    """Run the three phases and write the store, summary.json and the figures into cfg.out."""
+    from pnpy.learning.mdp import load_deployment
+    from pnpy.learning.session import LearningSession
+    from pnpy.learning.store import EpisodeStore
+    from pnpy.museum.exhibits import load_exhibits
+    from pnpy.museum.sim import TourSimulator
+    from pnpy.museum.visitor import load_visitor_model
+
+    out = Path(cfg.out)
+    out.mkdir(parents=True, exist_ok=True)
+    db = out / "episodes.db"
+    for stale in (db, db.with_name(db.name + "-wal"), db.with_name(db.name + "-shm")):
+        stale.unlink(missing_ok=True)
+    deployment = load_deployment(cfg.plans)
+    exhibits = load_exhibits(cfg.exhibits)
+    model = load_visitor_model(cfg.visitor_model)
+    rng = random.Random(cfg.seed)
+    started = time.perf_counter()
+    with EpisodeStore(db, power_safe=False) as store:
+        store.set_setting("sigma", cfg.sigma)
+        store.set_setting("horizon", deployment.horizon)
+        store.set_setting("optimistic_init", cfg.optimistic)
+        store.set_setting("seed", cfg.seed)
+        session = LearningSession(
+            deployment, policy="static", seed=cfg.seed, store=store, sigma=cfg.sigma, optimistic_init=cfg.optimistic
+        )
+        session.learn = False
+        sim = TourSimulator(session, exhibits, model, seed=cfg.seed, store=store)
+        counts = {"static": cfg.static, "learning": cfg.learning, "verification": cfg.verification}
+        bar = _progress(sum(counts.values()), cfg.progress)
+        week0 = 0
+        for phase in PHASES:
+            n = counts[phase]
+            if n <= 0:
+                continue
+            if phase == "learning":
+                warm = session.warm_start_from_store(store)
+                session.learn = True
+                session.policy_name = cfg.learned_policy
+                echo(f"learning: UCBVI warm-started from {warm} static steps (sigma={cfg.sigma}, H={deployment.horizon})")
+            else:
+                session.learn = False
+                session.policy_name = "static"
+            for i in range(n):
+                week = week0 + int(i // TOURS_PER_WEEK)
+                t0 = week * 7 * 86400.0 + (i % TOURS_PER_WEEK) * (5 * 6 * 3600.0 / TOURS_PER_WEEK)
+                plan = rng.choice([p for p in TOURS if p in deployment.plans] or deployment.plan_names)
+                n_ex = exhibits.tours[plan].n_exhibits
+                sim.run_tour(plan, t0, meta={"phase": phase, "week": week, "exhibits": n_ex})
+                bar.update(phase)
+            week0 += int((n - 1) // TOURS_PER_WEEK) + 1
+        bar.close()
+        admissible = deployment.admissible_pairs()
+        summary, table = summarise(store, admissible, session.agent.n_visited_pairs)
+        figures: list[Path] = []
+        if cfg.figures:
+            from pnpy.report.figures import write_figures
+
+            figures = write_figures(store, out, admissible)
+    seconds = time.perf_counter() - started
+    summary["config"] = {k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(cfg).items() if k not in ("progress",)}
+    summary["seconds"] = round(seconds, 1)
+    summary["tours_per_second"] = round(sum(counts.values()) / seconds, 1) if seconds else None
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    return StudyResult(summary, table, figures, db, seconds)
+
+
+def summarise(store, admissible: int, agent_pairs: int | None = None) -> tuple[dict[str, Any], str]:
+    """summary.json's content and the printed table, from the store."""
+    from pnpy.report.figures import format_table
+    from pnpy.report.metrics import exploration, load_tours, phase_table, relative_change
+
+    tours = load_tours(store)
+    table = phase_table(tours)
+    explored = exploration(tours, admissible)
+    summary: dict[str, Any] = {
+        "phases": {
+            name: {
+                "tours": st.tours,
+                "exhibits_mean": st.exhibits_mean,
+                "completion_rate": st.completion_rate,
+                "engagement_mean": st.engagement_mean,
+            }
+            for name, st in table.items()
+        },
+        "exploration": {"visited_pairs": explored.visited, "admissible_pairs": explored.admissible, "share": explored.share},
+    }
+    if "learning" in table and "static" in table:
+        summary["learning_vs_static_percent"] = relative_change(table, "learning", "static")
+    if "verification" in table and "static" in table:
+        summary["verification_vs_static_percent"] = relative_change(table, "verification", "static")
+    return summary, format_table(table, explored)
+
+
+class _progress:
+    """A tqdm bar on stderr (a plain counter line when tqdm is missing or output is not a tty)."""
+
+    def __init__(self, total: int, enabled: bool) -> None:
+        self.total = total
+        self.n = 0
+        self.bar = None
+        self.enabled = enabled
+        self._last = 0.0
+        if enabled:
+            try:
+                from tqdm import tqdm
+
+                self.bar = tqdm(total=total, unit="tour", file=sys.stderr, dynamic_ncols=True)
+            except ImportError:
+                self.bar = None
+
+    def update(self, phase: str) -> None:
+        self.n += 1
+        if self.bar is not None:
+            self.bar.set_description(phase, refresh=False)
+            self.bar.update(1)
+        elif self.enabled and (time.monotonic() - self._last > 2 or self.n == self.total):
+            self._last = time.monotonic()
+            print(f"\r{phase}: {self.n}/{self.total} tours", end="", file=sys.stderr, flush=True)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+        elif self.enabled:
+            print(file=sys.stderr)
