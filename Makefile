@@ -1,5 +1,5 @@
 # Two commands set everything up on a fresh machine:
-#   make demo   runs the main job (the simulated museum study)
+#   make demo   runs the main job: the simulated museum study (pnpy study)
 #   make test   installs every extra and runs the whole test suite
 PYTHON ?= python3
 VENV   ?= .venv
@@ -24,7 +24,7 @@ test: $(STAMP)
 	$(PY) -m pytest -q -p no:cacheprovider $(PYTEST_ARGS)
 
 demo: $(STAMP)
-	$(VENV)/bin/pnpy demo --out out/demo
+	$(VENV)/bin/pnpy study --out out/study
 
 bench: $(STAMP)
 	for b in benchmarks/bench_*.py; do echo "== $$b"; $(PY) $$b --quick || exit 1; done

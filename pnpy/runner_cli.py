@@ -43,6 +43,9 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("--store", metavar="FILE.sqlite", help="record the run as an episode of this episode store")
     p.add_argument("--strict", action="store_true", help="upstream goal/fail rule (all goal places exactly marked)")
+    p.add_argument("--policy", choices=["static", "ucbvi", "greedy", "random"],
+                   help="choice policy (default static; ucbvi/greedy rebuild the model from --store)")
+    p.add_argument("--settings", metavar="FILE.yaml", help="settings file: policy, sigma, optimistic, seed")
     p.add_argument("-q", "--quiet", action="store_true", help="print only the result line")
     p.add_argument("--transitions", action="store_true", help="also print every transition fired")
     p.add_argument("--log-level", default="WARNING", help="Python logging level for actions and conditions (default WARNING)")
@@ -107,9 +110,12 @@ def cmd_run(args: argparse.Namespace) -> int:
         sinks.append(EpisodeRecorder(store))
 
     runner = Runner(plan, factory, clock, sinks, kb, strict=args.strict, meta={"clock": "virtual" if args.virtual_clock else "wall", "rate": args.rate})
+    session = _learning_session(args, plan, store, sinks, runner)
     try:
         result = runner.run(max_seconds=max_seconds, handle_sigint=True)
     finally:
+        if session is not None:
+            session.end_episode(clock.now())
         runner.monitors.close()
         if store is not None:
             store.close()
@@ -123,6 +129,42 @@ def cmd_run(args: argparse.Namespace) -> int:
         return EXIT_OK
     print(f"plan failed: outcome {result.outcome} ({took})")
     return EXIT_PLAN_FAILED
+
+
+def _learning_session(args: argparse.Namespace, plan: Any, store: Any, sinks: list[Any], runner: Any) -> Any:
+    """A learning session for the run when a policy other than the plain static one is asked
+    for (or the run is recorded in a store, so its steps can be learned from later)."""
+    from pnpy.settings import load_settings
+
+    settings = load_settings(args.settings)
+    policy = args.policy or settings.policy
+    if not plan.choice_points:
+        if policy != "static":
+            raise _usage(f"--policy {policy}: the plan declares no choice points")
+        return None
+    if policy == "static" and store is None:
+        return None
+    if policy in ("ucbvi", "greedy") and store is None:
+        raise _usage(f"--policy {policy} needs --store: the learned model is rebuilt from its episodes")
+    from pnpy.learning.mdp import Deployment
+    from pnpy.learning.session import LearningSession
+    from pnpy.monitors.engagement import EngagementMonitor
+    from pnpy.monitors.recorder import EpisodeRecorder
+
+    session = LearningSession(
+        Deployment([plan]), policy=policy, seed=settings.seed, store=store, sigma=settings.sigma,
+        optimistic_init=settings.optimistic,
+    )
+    if store is not None:
+        session.warm_start_from_store(store)
+    recorder = next((s for s in sinks if isinstance(s, EpisodeRecorder)), None)
+    monitor = next((s for s in sinks if isinstance(s, EngagementMonitor)), None)
+    if monitor is not None:
+        from pnpy.learning.session import MonitorRecords
+
+        session.engagement = MonitorRecords(monitor)
+    session.begin_episode(runner.executor, runner.clock.now(), episode_id=lambda: recorder.episode_id if recorder else None)
+    return session
 
 
 def _close(sink: Any) -> None:

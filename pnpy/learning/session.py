@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import random
 from dataclasses import dataclass
-from typing import Callable, Protocol
+from typing import Any, Callable, Protocol
 
 from pnpy.executor import ActionEvent, Choice, Executor, PlanEnded
 from pnpy.learning.mdp import LEVELS, NO_TERMINAL, Deployment, MdpState
@@ -46,6 +46,22 @@ class Step:
     reward: float = 0.0
     next_state: MdpState | None = None
     t: float = 0.0
+
+
+class MonitorRecords:
+    """The engagement monitor's records as the learning session reads them."""
+
+    def __init__(self, monitor: Any) -> None:
+        self.monitor = monitor
+
+    def record_for(self, place: int, action: str) -> tuple[float | None, str | None] | None:
+        last = self.monitor.last
+        if last is not None and last.action == action:
+            return last.mean, last.level
+        for rec in reversed(self.monitor.records):
+            if rec.action == action:
+                return rec.mean, rec.level
+        return None
 
 
 class StaticChoice:

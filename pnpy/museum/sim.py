@@ -17,7 +17,7 @@ from typing import Any
 from pnpy.actions.bindings import Bindings
 from pnpy.clock import VirtualClock
 from pnpy.knowledge.kb import KnowledgeBase
-from pnpy.learning.session import LearningSession
+from pnpy.learning.session import LearningSession, MonitorRecords
 from pnpy.monitors.engagement import EngagementMonitor
 from pnpy.monitors.recorder import EpisodeRecorder
 from pnpy.museum.actions import SIMULATED, use_world
@@ -37,22 +37,6 @@ class TourResult:
     actions: int
     engagement_mean: float | None
     seconds: float
-
-
-class MonitorRecords:
-    """The engagement monitor's records as the learning session reads them."""
-
-    def __init__(self, monitor: EngagementMonitor) -> None:
-        self.monitor = monitor
-
-    def record_for(self, place: int, action: str) -> tuple[float | None, str | None] | None:
-        last = self.monitor.last
-        if last is not None and last.action == action:
-            return last.mean, last.level
-        for rec in reversed(self.monitor.records):
-            if rec.action == action:
-                return rec.mean, rec.level
-        return None
 
 
 class TourSimulator:
