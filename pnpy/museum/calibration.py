@@ -25,6 +25,7 @@ from pnpy.diagnostics import PlanError
 from pnpy.museum.exhibits import ExhibitMap, load_exhibits
 from pnpy.museum.trace import TourTrace
 from pnpy.museum.visitor import DEFAULT_MODEL, LEVELS, VisitorModel, level_of, load_visitor_model
+from pnpy.report.metrics import Share
 
 __all__ = [
     "CalibrationStats",
@@ -166,18 +167,6 @@ def simulate_many(
 
 
 # ---------------------------------------------------------------------------- statistics
-
-
-@dataclass(frozen=True)
-class Share:
-    """k of n (share None when n is 0)."""
-
-    k: int
-    n: int
-
-    @property
-    def share(self) -> float | None:
-        return self.k / self.n if self.n else None
 
 
 @dataclass(frozen=True)
