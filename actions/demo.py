@@ -19,15 +19,17 @@ class Say(Action):
 
     params = {
         "text": Param(str, default="", doc="what to say (from the name: say_hello -> 'hello')"),
+        "phrase": Param(str, default="", doc="the same as text (YAML plans' `params: {phrase: ...}`)"),
         "words_per_second": Param(float, default=2.5, doc="speaking rate"),
     }
     positional = ("text",)
     timeout = 60.0
 
     def on_start(self) -> None:
-        words = max(1, len(self.args.text.replace("_", " ").split()))
+        text = self.args.text or self.args.phrase
+        words = max(1, len(text.replace("_", " ").split()))
         self.duration = max(0.4, words / self.args.words_per_second)
-        self.log.info("say: %s", self.args.text)
+        self.log.info("say: %s", text)
 
     def on_step(self) -> None:
         self.feedback(progress=min(1.0, self.elapsed / self.duration))
@@ -74,6 +76,48 @@ class Goto(Action):
     def on_stop(self, reason: str) -> None:
         if reason != "finished":
             self.log.info("goto %s: stopping the base (%s)", self.args.target, reason)
+
+
+class GotoPose(Action):
+    """Drive to the pose (x, y) in metres from the origin (``gotoPose_3_1``), at ``speed`` m/s."""
+
+    params = {
+        "x": Param(float, doc="metres east"),
+        "y": Param(float, doc="metres north"),
+        "speed": Param(float, default=0.5, doc="m/s"),
+    }
+    positional = ("x", "y")
+    timeout = 120.0
+
+    def on_start(self) -> None:
+        self.distance = (self.args.x**2 + self.args.y**2) ** 0.5
+        self.log.info("goto (%.1f, %.1f)", self.args.x, self.args.y)
+
+    def on_step(self) -> None:
+        if self.elapsed * self.args.speed >= self.distance:
+            self.succeed()
+
+
+class GotoExhibit(Action):
+    """Guide visitors to exhibit number ``exhibit`` (``gotoExhibit_3``), a fixed walk."""
+
+    params = {"exhibit": Param(int, doc="the exhibit's number"), "seconds": Param(float, default=8.0)}
+    positional = ("exhibit",)
+
+    def on_step(self) -> None:
+        if self.elapsed >= self.args.seconds:
+            self.succeed()
+
+
+class Lights(Action):
+    """Set the robot's lights to ``mode`` (``lights_blink``) for ``seconds``."""
+
+    params = {"mode": Param(str, doc="on, off, blink..."), "seconds": Param(float, default=1.0)}
+    positional = ("mode",)
+
+    def on_step(self) -> None:
+        if self.elapsed >= self.args.seconds:
+            self.succeed()
 
 
 class Sense(Action):
