@@ -38,6 +38,10 @@ class PlanAnalysis:
     choice_points: list[ChoicePoint] = field(default_factory=list)
     goal_reachable: bool = False
     fail_reachable: bool = False
+    deadlocks: list[int] = field(default_factory=list)
+    """Dead markings (no transition enabled) that are neither goal nor fail: the plan is stuck."""
+    terminals: list[int] = field(default_factory=list)
+    """Dead markings where a goal or fail place is marked: the plan has ended there."""
 
 
 def analyse(plan: Plan, max_markings: int = 100_000) -> PlanAnalysis:
@@ -55,6 +59,10 @@ def analyse(plan: Plan, max_markings: int = 100_000) -> PlanAnalysis:
     result.goal_reachable = any(any(m[p] >= n for p, n in plan.goal_places) for m in reach.markings)
     result.fail_reachable = any(any(m[p] >= n for p, n in plan.fail_places) for m in reach.markings)
     result.choice_points = find_choice_points(plan, reach)
+    ends = plan.goal_places + plan.fail_places
+    for i in reach.deadlocks:
+        m = reach.markings[i]
+        (result.terminals if any(m[p] >= n for p, n in ends) else result.deadlocks).append(i)
     return result
 
 
@@ -159,6 +167,16 @@ def reachability_warnings(analysis: PlanAnalysis) -> list[Diagnostic]:
     for t in analysis.dead_transitions:
         tr = plan.transitions[t]
         out.append(Diagnostic("warning", f"transition {describe_transition(plan, t)} can never fire", tr.location))
+    for i in analysis.deadlocks[:3]:
+        where = plan.places[0].location if plan.places else _loc(plan)
+        out.append(
+            Diagnostic(
+                "warning",
+                f"the plan can get stuck in {describe_marking(plan, reach.markings[i])}:"
+                " no transition has the tokens to fire and neither goal nor fail is marked",
+                where,
+            )
+        )
     if plan.goal_places and not analysis.goal_reachable:
         goal = plan.places[plan.goal_places[0][0]]
         out.append(Diagnostic("warning", "no reachable marking reaches the goal", goal.location))

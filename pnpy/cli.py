@@ -145,8 +145,11 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     bound = max(reach.bounds) if reach.bounds else 0
     print(f"bound: {bound}-bounded" + (" (safe)" if bound <= 1 else ""))
     print(f"goal reachable: {'yes' if a.goal_reachable else 'no'}; fail reachable: {'yes' if a.fail_reachable else 'no'}")
-    print(f"deadlocks: {len(reach.deadlocks)}")
-    for i in reach.deadlocks[: args.limit]:
+    print(f"final markings (goal or fail reached): {len(a.terminals)}")
+    for i in a.terminals[: args.limit]:
+        print(f"  {describe_marking(plan, reach.markings[i])}")
+    print(f"deadlocks (stuck, neither goal nor fail): {len(a.deadlocks)}")
+    for i in a.deadlocks[: args.limit]:
         print(f"  {describe_marking(plan, reach.markings[i])}")
     if a.dead_transitions:
         print("dead transitions: " + ", ".join(describe_transition(plan, t) for t in a.dead_transitions))
@@ -173,7 +176,8 @@ def analysis_json(a) -> dict:
         "complete": reach.complete,
         "message": reach.message,
         "bound": max(reach.bounds) if reach.bounds else 0,
-        "deadlocks": len(reach.deadlocks),
+        "deadlocks": len(a.deadlocks),
+        "final_markings": len(a.terminals),
         "dead_transitions": [plan.transitions[t].id for t in a.dead_transitions],
         "never_marked": [plan.places[p].id for p in a.unreached_places],
         "goal_reachable": a.goal_reachable,

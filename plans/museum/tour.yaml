@@ -1,6 +1,6 @@
 # The tour-guide robot of the paper (Del Duchetto & Hanheide, "Learning on the job"): one tour
 # definition, instantiated for the four tours of the museum. The exhibits of each tour, their
-# positions and texts are in exhibits.yaml (also read by the simulated actions and visitors).
+# positions and texts are in exhibits.data.yaml (also read by the simulated actions and visitors).
 #
 # Every action of Table I is a learnable action; the choice points leave open exactly the
 # successors Table I lists (pnpy learn space plans/museum/tour.yaml prints that table):
@@ -14,7 +14,7 @@ plan: ${instance}
 description: ${title}, a guided tour by the museum robot
 
 parameters: [title, intro_words, exhibits]
-instances: exhibits.yaml#tours     # death (6 exhibits), tools, religion, art (5 each)
+instances: exhibits.data.yaml#tours     # death (6 exhibits), tools, religion, art (5 each)
 
 actions:
   doNothing: []

@@ -295,7 +295,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m pnpy.museum.visitor", description=__doc__.splitlines()[0])
     ap.add_argument("--calibrate", action="store_true", help="simulate static tours and print the statistics")
     ap.add_argument("--model", default=DEFAULT_MODEL, help="visitor model as module:Class (default: %(default)s)")
-    ap.add_argument("--exhibits", default=None, help="exhibit map (default: plans/museum/exhibits.yaml)")
+    ap.add_argument("--exhibits", default=None, help="exhibit map (default: plans/museum/exhibits.data.yaml)")
     ap.add_argument("--tours", type=int, default=3000, help="how many tours (default: %(default)s)")
     ap.add_argument("--seed", type=int, default=1, help="random seed (default: %(default)s)")
     ap.add_argument("--order", default="static", help="static, nearest or appeal (default: %(default)s)")

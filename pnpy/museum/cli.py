@@ -20,7 +20,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--visitor-model", default=d.visitor_model, metavar="MODULE:CLASS")
     p.add_argument("--plans", nargs="+", default=d.plans, metavar="PLAN", help="the deployment's plans (default: the museum tours)")
-    p.add_argument("--exhibits", help="exhibit map (default plans/museum/exhibits.yaml)")
+    p.add_argument("--exhibits", help="exhibit map (default plans/museum/exhibits.data.yaml)")
     p.add_argument("--sigma", type=float, default=d.sigma, help="UCBVI bonus parameter (default 20, as the paper)")
     init = p.add_mutually_exclusive_group()
     init.add_argument("--optimistic", dest="optimistic", action="store_true", default=True,

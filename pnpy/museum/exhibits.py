@@ -1,6 +1,6 @@
 """The exhibit map of the museum study: tours, exhibit positions, text lengths, timings.
 
-`load_exhibits(path)` reads `plans/museum/exhibits.yaml` into an `ExhibitMap`, whose helpers
+`load_exhibits(path)` reads `plans/museum/exhibits.data.yaml` into an `ExhibitMap`, whose helpers
 give the nominal duration of every tour action: walking (`walk_seconds`, from the distance and
 the robot's speed) and talking (`speech_seconds`, from the word counts and the speech rate).
 The simulator uses these as the `duration` of each action; errors name file:line:col.
@@ -155,8 +155,8 @@ class ExhibitMap:
 
 
 def default_exhibits_path() -> Path:
-    """`plans/museum/exhibits.yaml` of this checkout."""
-    return Path(__file__).resolve().parents[2] / "plans" / "museum" / "exhibits.yaml"
+    """`plans/museum/exhibits.data.yaml` of this checkout."""
+    return Path(__file__).resolve().parents[2] / "plans" / "museum" / "exhibits.data.yaml"
 
 
 def load_exhibits(path: str | Path | None = None) -> ExhibitMap:

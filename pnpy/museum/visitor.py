@@ -269,7 +269,7 @@ class DefaultVisitorModel:
     walk_view_bias: float = -0.04
 
     exhibits: str | None = None
-    """Exhibit map giving each exhibit's appeal (default plans/museum/exhibits.yaml)."""
+    """Exhibit map giving each exhibit's appeal (default plans/museum/exhibits.data.yaml)."""
     appeal: Mapping[str, Sequence[float]] | None = field(default=None, compare=False)
     """Appeal per tour (index k-1 for exhibit k); overrides the map when given."""
 
