@@ -31,7 +31,7 @@ from pnpy.yamlplan.syntax import (
 ROOT = Path(__file__).resolve().parent.parent
 EXAMPLES = ROOT / "plans" / "examples"
 SCHEMA = json.loads((ROOT / "docs" / "plan-schema.json").read_text())
-PLAN_FILES = sorted(p for p in EXAMPLES.glob("*.yaml") if not p.name.endswith(".data.yaml"))
+PLAN_FILES = sorted(p for p in EXAMPLES.glob("*.yaml") if not p.name.endswith((".data.yaml", ".bindings.yaml")))
 TOUR = EXAMPLES / "tour.yaml"
 
 
