@@ -77,7 +77,7 @@ def test_hub_reports_actions_transitions_and_marking_changes():
     assert kinds[0] is RunStarted and kinds[-1] is RunEnded
     started = sink.of(ActionStarted)
     assert [(e.action, e.place, e.params) for e in started] == [
-        ("say_hello", "p1", {"text": "hello", "words_per_second": 2.5}),
+        ("say_hello", "p1", {"text": "hello", "phrase": "", "words_per_second": 2.5}),
         ("wait_2", "p2", {"seconds": 2.0}),
         ("goto_A", "p3", {"target": "A", "speed": 0.5, "distance": 2.0}),
     ]
@@ -119,7 +119,7 @@ def test_console_lines():
     tour_runner(ConsoleMonitor(out, live=False)).run(max_seconds=60)
     lines = out.getvalue().splitlines()
     assert lines[0] == "run tour (policy static)"
-    assert "[    0.00s] start say_hello (text='hello', words_per_second=2.5)" in lines
+    assert "[    0.00s] start say_hello (text='hello', phrase='', words_per_second=2.5)" in lines
     assert "[    2.50s] end   wait_2: finished after 2.00 s" in lines
     assert lines[-1] == "[    6.60s] goal at step 67"
 

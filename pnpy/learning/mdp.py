@@ -195,6 +195,15 @@ class Deployment:
                     out[key] = out.get(key, frozenset()) | g.next_actions[j]
         return out
 
+    def admissible(self, s: MdpState) -> list[int] | None:
+        """C_s of a decision state, by its (plan, flags, previous action); None if the nets
+        never reach it."""
+        cache = getattr(self, "_decision_cache", None)
+        if cache is None:
+            cache = self._decision_cache = self.decision_states()
+        acts = cache.get((s.plan, s.flags, s.previous))
+        return sorted(self.action_id[a] for a in acts) if acts else None
+
     def admissible_pairs(self) -> int:
         """How many (state, action) pairs the nets admit over all reachable decision states."""
         return sum(len(c) for c in self.decision_states().values()) * len(LEVELS)

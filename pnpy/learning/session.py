@@ -181,6 +181,9 @@ class LearningSession:
                 continue  # a step of another deployment's vocabulary
             if tr.h >= dep.horizon:
                 continue
+            allowed = dep.admissible(MdpState_from_key(tr.state))
+            if allowed:
+                self.agent.set_allowed(s, allowed)
             rows.append((tr.h, s, a, tr.reward, s2, s2_state.terminal != NO_TERMINAL))
         self.agent.warm_start(rows)
         return len(rows)
@@ -310,6 +313,9 @@ class _Episode:
         dep = session.deployment
         assert step.next_state is not None
         if step.h < dep.horizon and session.learn:
+            allowed = dep.admissible(step.state)
+            if allowed:
+                session.agent.set_allowed(dep.encode(step.state), allowed)
             session.agent.observe(
                 step.h,
                 dep.encode(step.state),

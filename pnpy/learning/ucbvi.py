@@ -343,6 +343,18 @@ class UCBVI:
                 self._allowed_rows = np.concatenate([self._allowed_rows, np.ones_like(self._allowed_rows)])
         return idx
 
+    def set_allowed(self, s: int, allowed: Sequence[int]) -> None:
+        """Tell the agent C_s of state `s` without acting there (optimistic mode: an untried
+        allowed action keeps V_h(s) at H-h; a state whose C_s is unknown counts every action).
+
+        A model rebuilt from stored episodes calls this for the states of the stored steps, so
+        it values them exactly as the live agent that acted in them did.
+        """
+        s = self._check_state(s, "s")
+        actions = self._check_allowed(allowed)
+        if self.optimistic_init:
+            self._record_allowed(s, actions)
+
     def _record_allowed(self, s: int, actions: list[int]) -> None:
         """Remember C_s (optimistic mode: V_h(s) = H-h while an allowed action is untried)."""
         fs = frozenset(actions)
