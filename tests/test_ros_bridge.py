@@ -140,6 +140,9 @@ ros:
       type: test_msgs/action/Fibonacci
       name: {P}/fib_ok
       goal: {order: 1}
+  conditions:                      # the touchscreen's stop button and the person tracker
+    stopPressed: {P}/stop_pressed
+    visitorLeft: {P}/visitor_left
   engagement: {P}/engagement
 """
 
@@ -149,11 +152,14 @@ def test_tour_runs_over_ros_to_its_goal(ros: Ros) -> None:
     log = ros.tmp / "tour.jsonl"
     store = ros.tmp / "tour.sqlite"
     with spawn(
-        [PY, HELPERS / "publisher.py", "--float", f"{ros.prefix}/engagement=0.8"], ros.env, ros.tmp / "pub_tour.log"
+        [PY, HELPERS / "publisher.py", "--float", f"{ros.prefix}/engagement=0.8",
+         "--bool", f"{ros.prefix}/stop_pressed=false", "--bool", f"{ros.prefix}/visitor_left=false"],
+        ros.env,
+        ros.tmp / "pub_tour.log",
     ):
         r = run_pnpy(
             ros,
-            "plans/examples/tour.yaml#death",
+            "plans/museum/tour.yaml#death",
             "--bindings",
             bindings,
             "--rate",
