@@ -107,8 +107,9 @@ class Bindings:
         return out
 
 
-def load_bindings(path: str | Path) -> Bindings:
-    """Read a bindings file; `BindingError` (located) for anything wrong with it."""
+def read_bindings_text(path: str | Path) -> tuple[str, str, Path]:
+    """A bindings file's text, the path as shown in messages, and its folder; `BindingError`
+    (located) when it cannot be read. Shared by every reader of bindings files."""
     path = Path(path)
     shown = display_path(path)
     try:
@@ -123,7 +124,13 @@ def load_bindings(path: str | Path) -> Bindings:
         raise BindingError("not a UTF-8 text file", Location(shown, 1, 1)) from None
     except OSError as exc:
         raise BindingError(f"cannot read bindings file: {exc.strerror}", Location(shown)) from None
-    return parse_bindings(text, shown, base=path.resolve().parent)
+    return text, shown, path.resolve().parent
+
+
+def load_bindings(path: str | Path) -> Bindings:
+    """Read a bindings file; `BindingError` (located) for anything wrong with it."""
+    text, shown, base = read_bindings_text(path)
+    return parse_bindings(text, shown, base=base)
 
 
 def parse_bindings(text: str, source: str = "<bindings>", base: Path | None = None) -> Bindings:
@@ -137,6 +144,11 @@ def parse_bindings(text: str, source: str = "<bindings>", base: Path | None = No
     if not root.is_mapping:
         raise BindingError("a bindings file is a mapping with an 'actions:' key", root.loc)
     top: dict[str, Node] = root.value
+    if "ros" in top:
+        raise BindingError(
+            "this bindings file has a ros: section: run it with `pnpy ros run PLAN --bindings FILE`",
+            top["ros"].key_loc or top["ros"].loc,
+        )
     _no_unknown(top, _TOP_KEYS, "bindings file")
     out = Bindings(source=source)
     if "timeout" in top:

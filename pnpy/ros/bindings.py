@@ -16,14 +16,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from pnpy.actions.bindings import (
-    MAX_BINDINGS_BYTES,
     BindingEntry,
     BindingError,
     Bindings,
     parse_bindings,
+    read_bindings_text,
 )
 from pnpy.actions.located_yaml import Node, YamlLocError, load_located
-from pnpy.diagnostics import Location, display_path
+from pnpy.diagnostics import Location
 from pnpy.ros.actions import Endpoint, action_class
 from pnpy.ros.config import RosConfig, parse_ros_section
 
@@ -47,21 +47,8 @@ class RosBindings:
 
 def load_ros_bindings(path: str | Path) -> RosBindings:
     """Read a bindings file with an optional ``ros:`` section; `BindingError` (located) if wrong."""
-    path = Path(path)
-    shown = display_path(path)
-    try:
-        if path.stat().st_size > MAX_BINDINGS_BYTES:
-            raise BindingError("bindings file is over 1 MB", Location(shown))
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise BindingError("no such bindings file", Location(shown)) from None
-    except IsADirectoryError:
-        raise BindingError("is a directory, not a bindings file", Location(shown)) from None
-    except UnicodeDecodeError:
-        raise BindingError("not a UTF-8 text file", Location(shown, 1, 1)) from None
-    except OSError as exc:
-        raise BindingError(f"cannot read bindings file: {exc.strerror}", Location(shown)) from None
-    return parse_ros_bindings(text, shown, base=path.resolve().parent)
+    text, shown, base = read_bindings_text(path)
+    return parse_ros_bindings(text, shown, base=base)
 
 
 def parse_ros_bindings(text: str, source: str = "<bindings>", base: Path | None = None) -> RosBindings:
