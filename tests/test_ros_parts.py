@@ -442,3 +442,47 @@ def test_pnpy_ros_run_without_rclpy_is_a_usage_error(monkeypatch: pytest.MonkeyP
     monkeypatch.setitem(sys.modules, "rclpy", None)  # as on a machine without ROS
     r = run_cli("ros", "run", str(PLANS / "hang.yaml"), "--bindings", str(tmp_path / "b.yaml"))
     assert r.code == 2 and "rclpy is not importable" in r.err
+
+
+def test_museum_robot_bindings_check_up_to_the_robots_own_interfaces() -> None:
+    """plans/museum/robot.bindings.yaml is well formed and binds every action of the tours; on
+    a machine without Nav2 the only complaint is the missing nav2_msgs package."""
+    import subprocess
+    import sys
+
+    from conftest import ROOT
+
+    proc = subprocess.run(
+        [sys.executable, "-m", "pnpy.cli", "ros", "check", str(ROOT / "plans/museum/robot.bindings.yaml"),
+         str(ROOT / "plans/museum/tour.yaml") + "#death"],
+        capture_output=True, text=True, timeout=120, cwd=ROOT,
+    )
+    try:
+        import nav2_msgs  # noqa: F401
+    except ImportError:
+        assert proc.returncode == 1
+        assert proc.stderr.strip().count("\n") == 0
+        assert "robot.bindings.yaml:15:13: unknown interface type 'nav2_msgs/action/NavigateToPose'" in proc.stderr
+    else:
+        assert proc.returncode == 0, proc.stderr
+
+
+def test_museum_robot_bindings_are_valid_apart_from_navigation(tmp_path: Path) -> None:
+    """The same file with navigation bound to an interface this machine has checks clean: every
+    other binding (speech, touchscreen, tracker, engagement) resolves, fields included."""
+    import subprocess
+    import sys
+
+    from conftest import ROOT
+
+    text = (ROOT / "plans/museum/robot.bindings.yaml").read_text()
+    start = text.index("    gotoExhibit_*:")
+    end = text.index("      result_timeout: 240\n") + len("      result_timeout: 240\n")
+    nav = "    gotoExhibit_*:\n      type: test_msgs/action/Fibonacci\n      name: navigate_to_pose\n      goal: {order: $exhibit}\n"
+    (tmp_path / "robot.bindings.yaml").write_text(text[:start] + nav + text[end:])
+    proc = subprocess.run(
+        [sys.executable, "-m", "pnpy.cli", "ros", "check", str(tmp_path / "robot.bindings.yaml"),
+         str(ROOT / "plans/museum/tour.yaml") + "#death"],
+        capture_output=True, text=True, timeout=120, cwd=ROOT,
+    )
+    assert proc.returncode == 0, proc.stdout + proc.stderr

@@ -66,17 +66,6 @@ class EndTour(MuseumAction):
     """Say goodbye."""
 
 
-SIMULATED = {
-    "doNothing": DoNothing,
-    "describeTour": DescribeTour,
-    "gotoExhibit_*": GotoExhibit,
-    "describeExhibit": DescribeExhibit,
-    "describeMoreExhibit": DescribeMoreExhibit,
-    "endTour": EndTour,
-}
-"""Binding patterns of the museum plans -> simulated action classes."""
-
-
 def use_world(world: MuseumWorld | None) -> None:
     """Make every simulated action read `world` (the tour about to be simulated)."""
     MuseumAction.world = world

@@ -14,13 +14,15 @@ import random
 from dataclasses import dataclass
 from typing import Any
 
-from pnpy.actions.bindings import Bindings
+from pathlib import Path
+
+from pnpy.actions.bindings import Bindings, load_bindings
 from pnpy.clock import VirtualClock
 from pnpy.knowledge.kb import KnowledgeBase
 from pnpy.learning.session import LearningSession, MonitorRecords
 from pnpy.monitors.engagement import EngagementMonitor
 from pnpy.monitors.recorder import EpisodeRecorder
-from pnpy.museum.actions import SIMULATED, use_world
+from pnpy.museum.actions import use_world
 from pnpy.museum.exhibits import ExhibitMap
 from pnpy.museum.visitor import VisitorModel
 from pnpy.museum.world import MuseumWorld
@@ -39,6 +41,11 @@ class TourResult:
     seconds: float
 
 
+def default_bindings() -> Path:
+    """`plans/museum/sim.bindings.yaml`: the plans' actions bound to the simulated ones."""
+    return Path(__file__).resolve().parents[2] / "plans" / "museum" / "sim.bindings.yaml"
+
+
 class TourSimulator:
     """Runs tours of a deployment's plans against a visitor model."""
 
@@ -51,6 +58,7 @@ class TourSimulator:
         store: Any = None,
         dt: float = 1.0,
         max_seconds: float = 4 * 3600.0,
+        bindings: str | Path | None = None,
     ) -> None:
         self.session = session
         self.exhibits = exhibits
@@ -59,7 +67,7 @@ class TourSimulator:
         self.store = store
         self.dt = dt
         self.max_seconds = max_seconds
-        self.bindings = Bindings.of(dict(SIMULATED), timeout=900.0)
+        self.bindings: Bindings = load_bindings(bindings or default_bindings())
 
     def run_tour(self, plan_name: str, t0: float = 0.0, meta: dict[str, Any] | None = None) -> TourResult:
         """Simulate one tour of `plan_name` starting at simulated time `t0`."""
