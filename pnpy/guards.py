@@ -24,7 +24,7 @@ from __future__ import annotations
 import re
 import string
 from dataclasses import dataclass
-from typing import Any, Callable, Iterable, NoReturn, Optional
+from typing import Any, Callable, ClassVar, Iterable, NoReturn, Optional
 
 __all__ = [
     "ATOM_PATTERN",
@@ -262,93 +262,68 @@ def _check_items(kind: str, items: Any) -> tuple[Guard, ...]:
 
 
 @dataclass(frozen=True)
-class And(Guard):
-    """Conjunction of two or more guards; false as soon as one operand is false."""
+class _Junction(Guard):
+    """And / Or: two or more operands, decided as soon as one operand has the `decisive`
+    value (False for And, True for Or); unknown operands never stop evaluation early."""
 
     items: tuple[Guard, ...]
+    decisive: ClassVar[bool]
+    keyword: ClassVar[str]
 
     def __post_init__(self) -> None:
         """Store the operands as a tuple (lists are accepted) and check there are >= 2."""
-        object.__setattr__(self, "items", _check_items("And", self.items))
+        object.__setattr__(self, "items", _check_items(type(self).__name__, self.items))
 
     def _collect_atoms(self) -> Iterable[str]:
         return [n for item in self.items for n in item._collect_atoms()]
 
     def _build3(self) -> Eval3:
         fns = tuple(item.compile3() for item in self.items)
+        decisive, other = self.decisive, not self.decisive
         if len(fns) == 2:
             f, g = fns
 
-            def and2(value_of: ValueOf) -> Optional[bool]:
+            def junction2(value_of: ValueOf) -> Optional[bool]:
                 r = f(value_of)
-                if r is False:
-                    return False
+                if r is decisive:
+                    return decisive
                 s = g(value_of)
-                if s is False:
-                    return False
-                return None if (r is None or s is None) else True
+                if s is decisive:
+                    return decisive
+                return None if (r is None or s is None) else other
 
-            return and2
+            return junction2
 
-        def and_n(value_of: ValueOf) -> Optional[bool]:
+        def junction_n(value_of: ValueOf) -> Optional[bool]:
             unknown = False
             for fn in fns:
                 r = fn(value_of)
-                if r is False:
-                    return False
+                if r is decisive:
+                    return decisive
                 if r is None:
                     unknown = True
-            return None if unknown else True
+            return None if unknown else other
 
-        return and_n
+        return junction_n
 
     def _fmt(self) -> str:
-        return "(and " + " ".join(item._fmt() for item in self.items) + ")"
+        return f"({self.keyword} " + " ".join(item._fmt() for item in self.items) + ")"
 
 
 @dataclass(frozen=True)
-class Or(Guard):
+class And(_Junction):
+    """Conjunction of two or more guards; false as soon as one operand is false."""
+
+    decisive: ClassVar[bool] = False
+    keyword: ClassVar[str] = "and"
+
+
+@dataclass(frozen=True)
+class Or(_Junction):
     """Disjunction of two or more guards; true as soon as one operand is true."""
 
-    items: tuple[Guard, ...]
-
-    def __post_init__(self) -> None:
-        """Store the operands as a tuple (lists are accepted) and check there are >= 2."""
-        object.__setattr__(self, "items", _check_items("Or", self.items))
-
-    def _collect_atoms(self) -> Iterable[str]:
-        return [n for item in self.items for n in item._collect_atoms()]
-
-    def _build3(self) -> Eval3:
-        fns = tuple(item.compile3() for item in self.items)
-        if len(fns) == 2:
-            f, g = fns
-
-            def or2(value_of: ValueOf) -> Optional[bool]:
-                r = f(value_of)
-                if r is True:
-                    return True
-                s = g(value_of)
-                if s is True:
-                    return True
-                return None if (r is None or s is None) else False
-
-            return or2
-
-        def or_n(value_of: ValueOf) -> Optional[bool]:
-            unknown = False
-            for fn in fns:
-                r = fn(value_of)
-                if r is True:
-                    return True
-                if r is None:
-                    unknown = True
-            return None if unknown else False
-
-        return or_n
-
-    def _fmt(self) -> str:
-        return "(or " + " ".join(item._fmt() for item in self.items) + ")"
+    decisive: ClassVar[bool] = True
+    keyword: ClassVar[str] = "or"
 
 
 def all_of(guards: Iterable[Guard]) -> Guard:
