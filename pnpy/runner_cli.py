@@ -163,7 +163,12 @@ def _learning_session(args: argparse.Namespace, plan: Any, store: Any, sinks: li
         from pnpy.learning.session import MonitorRecords
 
         session.engagement = MonitorRecords(monitor)
-    session.begin_episode(runner.executor, runner.clock.now(), episode_id=lambda: recorder.episode_id if recorder else None)
+    session.begin_episode(
+        runner.executor,
+        runner.clock.now(),
+        episode_id=lambda: recorder.episode_id if recorder else None,
+        clock=runner.clock.now,
+    )
     return session
 
 

@@ -79,3 +79,14 @@ def test_bad_visitor_model_is_one_line(tmp_path: Path) -> None:
     res = run_cli("study", "--static", "1", "--learning", "0", "--verification", "0", "--out", str(tmp_path), "--visitor-model", "nowhere:Nobody", "--quiet")
     assert res.code == 1
     assert res.err.count("\n") == 1 and "nowhere" in res.err
+
+
+def test_steps_are_stamped_with_the_simulated_clock(study: Path) -> None:
+    from pnpy.learning.store import EpisodeStore
+
+    with EpisodeStore(study / "episodes.db", read_only=True) as store:
+        first = next(iter(store.episodes()))
+        times = [s.t for s in store.steps(first.id)]
+        assert times == sorted(times) and times[0] >= first.started_at
+        assert len(set(times)) == len(times)  # each action starts at its own time
+        assert times[-1] <= first.ended_at

@@ -167,8 +167,8 @@ class _EnvSession(LearningSession):
         self.current: Any = None
         """The episode being run (its steps carry the rewards), kept after it ended."""
 
-    def begin_episode(self, executor: Executor, t: float = 0.0, episode_id: Any = None) -> None:
-        super().begin_episode(executor, t, episode_id)
+    def begin_episode(self, executor: Executor, t: float = 0.0, episode_id: Any = None, clock: Any = None) -> None:
+        super().begin_episode(executor, t, episode_id, clock)
         self.current = self.episode
 
     def pick(self, h: int, s: int, allowed: list[int]) -> int:

@@ -115,13 +115,18 @@ class LearningSession:
     # -- episodes -------------------------------------------------------------------------
 
     def begin_episode(
-        self, executor: Executor, t: float = 0.0, episode_id: int | Callable[[], int | None] | None = None
+        self,
+        executor: Executor,
+        t: float = 0.0,
+        episode_id: int | Callable[[], int | None] | None = None,
+        clock: Callable[[], float] | None = None,
     ) -> None:
         """Attach to an executor about to run one episode of one of the deployment's plans.
 
         With a store, the session writes the episode's steps: into its own new episode, or
         into `episode_id` (a number, or a callable read when steps are written) when another
-        observer, such as the episode recorder, owns the episode.
+        observer, such as the episode recorder, owns the episode. `clock` stamps each step
+        (the run's clock; default: every step at `t`).
         """
         if executor.plan.name not in self.deployment.plans:
             raise ValueError(f"plan {executor.plan.name!r} is not part of this deployment")
@@ -132,6 +137,7 @@ class LearningSession:
         if owns:
             episode_id = self.store.begin_episode(executor.plan.name, self.policy_name, t)
         self._episode = _Episode(self, executor, episode_id, owns)
+        self._episode.clock = clock or (lambda: t)
 
     def end_episode(self, t: float = 0.0) -> list[Step]:
         """Close the episode (called after the executor stopped): flush, learn, store."""

@@ -85,7 +85,7 @@ class TourSimulator:
             observers.append(recorder)
         runner = Runner(plan, self.bindings, clock, observers, conditions=kb, meta=meta)
         self.session.engagement = MonitorRecords(monitor)
-        self.session.begin_episode(runner.executor, t0, episode_id=_EpisodeId(recorder))
+        self.session.begin_episode(runner.executor, t0, episode_id=_EpisodeId(recorder), clock=clock.now)
         try:
             result = runner.run(max_seconds=self.max_seconds)
         finally:

@@ -113,9 +113,7 @@ class PolicyControl:
             executor.policy = PlanDefaults()
             return
         session.engagement = MonitorRecords(monitor)
-        session.begin_episode(executor, now(), episode_id=episode_id)
-        if session.episode is not None:
-            session.episode.clock = now  # each step is stamped with the run's clock
+        session.begin_episode(executor, now(), episode_id=episode_id, clock=now)
 
     def end(self, t: float) -> None:
         """The run is over: flush the last step and learn from the episode."""
