@@ -27,7 +27,7 @@ import pytest
 
 from conftest import ROOT
 from pnpy.learning.mdp import load_deployment
-from pnpy.learning.session import LearningSession, MdpState_from_key
+from pnpy.learning.session import LearningSession, state_from_key
 from pnpy.learning.store import EpisodeStore, Transition
 
 MUSEUM = ROOT / "plans" / "museum" / "tour.yaml"
@@ -248,7 +248,7 @@ def rebuilt(deployment, crash: Crash, store: EpisodeStore, n: int, restore_allow
             for st in store.steps(eid):
                 if st.policy != "ucbvi" or st.h >= deployment.horizon:
                     continue
-                s = MdpState_from_key(st.state)
+                s = state_from_key(st.state)
                 allowed = sorted(deployment.action_id[a] for a in decision[(s.plan, s.flags, s.previous)])
                 if len(allowed) > 1:  # a real choice: the child's session asked the agent
                     session.agent.act(st.h, deployment.encode(s), allowed)

@@ -10,7 +10,7 @@ from conftest import ROOT
 from pnpy.executable import scripted_factory
 from pnpy.executor import Choice, Executor
 from pnpy.learning.mdp import load_deployment
-from pnpy.learning.session import LearningSession, MdpState_from_key
+from pnpy.learning.session import LearningSession, state_from_key
 from pnpy.learning.store import EpisodeStore
 
 MUSEUM = ROOT / "plans" / "museum" / "tour.yaml"
@@ -111,14 +111,14 @@ def test_store_records_steps_and_warm_start_rebuilds_the_model(deployment, tmp_p
         run_episode(live, ["art", "tools"][i % 2])
     assert store.count_episodes() == 12
     rows = list(store.steps())
-    assert rows and MdpState_from_key(rows[0].state).plan in {"art", "tools"}
+    assert rows and state_from_key(rows[0].state).plan in {"art", "tools"}
     assert {e.outcome for e in store.episodes()} == {"ended"}
     rebuilt = LearningSession(deployment, policy="ucbvi", seed=1, optimistic_init=True)
     n = rebuilt.warm_start_from_store(store)
     assert n == len(rows)
     assert rebuilt.agent.n_visited_pairs == live.agent.n_visited_pairs
     for row in rows[:40]:
-        s = deployment.encode(MdpState_from_key(row.state))
+        s = deployment.encode(state_from_key(row.state))
         assert rebuilt.agent.q_values(row.h, s) == pytest.approx(live.agent.q_values(row.h, s))
     store.close()
 

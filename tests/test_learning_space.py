@@ -8,7 +8,7 @@ import pytest
 
 from conftest import ROOT, run_cli
 from pnpy.learning.mdp import LEVELS, Deployment, MdpState, load_deployment
-from pnpy.learning.session import MdpState_from_key
+from pnpy.learning.session import state_from_key
 from pnpy.loader import load_plan
 
 MUSEUM = ROOT / "plans" / "museum" / "tour.yaml"
@@ -59,7 +59,7 @@ def test_museum_state_space_is_the_papers(museum: Deployment) -> None:
 def test_encoding_round_trips(museum: Deployment) -> None:
     s = MdpState("religion", (1, 0, 1, 0, 0, 0), "describeExhibit", "HIGH", "stopped")
     assert museum.decode(museum.encode(s)) == s
-    assert MdpState_from_key(s.key()) == s
+    assert state_from_key(s.key()) == s
     assert {museum.encode(museum.decode(i)) for i in range(0, museum.n_states, 97)} == set(range(0, museum.n_states, 97))
 
 

@@ -179,15 +179,15 @@ class LearningSession:
         rows = []
         for tr in store.transitions():
             try:
-                s = dep.encode(MdpState_from_key(tr.state))
-                s2_state = MdpState_from_key(tr.next_state)
+                s = dep.encode(state_from_key(tr.state))
+                s2_state = state_from_key(tr.next_state)
                 s2 = dep.encode(s2_state)
                 a = dep.action_id[tr.action]
             except (KeyError, ValueError):
                 continue  # a step of another deployment's vocabulary
             if tr.h >= dep.horizon:
                 continue
-            allowed = dep.admissible(MdpState_from_key(tr.state))
+            allowed = dep.admissible(state_from_key(tr.state))
             if allowed:
                 self.agent.set_allowed(s, allowed)
             rows.append((tr.h, s, a, tr.reward, s2, s2_state.terminal != NO_TERMINAL))
@@ -195,7 +195,7 @@ class LearningSession:
         return len(rows)
 
 
-def MdpState_from_key(key: str) -> MdpState:
+def state_from_key(key: str) -> MdpState:
     """Inverse of `MdpState.key()`."""
     plan, bits, prev, level, term = key.split("|")
     return MdpState(plan, tuple(int(b) for b in bits), prev, level, term)
