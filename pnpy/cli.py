@@ -103,7 +103,7 @@ def validate_file(path: Path | str, vocabulary: set[str] | None, max_markings: i
         found.extend(sub.warnings)
     found.extend(trap_warnings(plan, vocabulary))
     found.extend(reachability_warnings(analyse(plan, max_markings)))
-    return found
+    return list(dict.fromkeys(found))  # woven rules can repeat one finding at one place
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
