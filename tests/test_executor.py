@@ -153,3 +153,56 @@ def test_stop_interrupts_running_actions() -> None:
     assert (ex.status, ex.outcome) == ("fail", "stopped")
     assert obs.actions()[-1] == (1, "interrupt", "greet")
     assert not ex.running
+
+
+def test_an_action_whose_token_is_taken_without_a_call_is_released() -> None:
+    from pnpy.diagnostics import Location
+    from pnpy.plan import PlanBuilder
+
+    loc = Location("t.pnml")
+    b = PlanBuilder("rel", "t.pnml")
+    b.add_place("p0", "init", 1, loc)
+    b.add_place("w", "timer.exec", 0, loc)
+    b.add_place("g", "goal", 0, loc)
+    b.add_transition("t0", "timer.start", loc)
+    b.add_transition("t1", "[stop]", loc)  # takes the timer's token, calls nothing on it
+    for s_, d in (("p0", "t0"), ("t0", "w"), ("w", "t1"), ("t1", "g")):
+        b.add_arc(s_, d, 1, loc)
+    plan = b.build()
+    made: list[ScriptedExecutable] = []
+
+    def factory(name: str, place: int) -> ScriptedExecutable:
+        made.append(ScriptedExecutable(name, 99))
+        return made[-1]
+
+    obs = Recorder()
+    ex = Executor(plan, factory, type("C", (), {"value": lambda self, a: a == "stop"})(), observers=[obs])
+    assert ex.run(5) == "goal"
+    assert obs.actions() == [(1, "start", "timer"), (2, "release", "timer")]
+    assert made[0]._done  # it was told to stop (interrupt)
+    assert not ex.running
+
+
+def test_an_executable_that_cannot_be_made_has_failed() -> None:
+    from pnpy.diagnostics import Location
+    from pnpy.plan import PlanBuilder
+
+    loc = Location("t.pnml")
+    b = PlanBuilder("mk", "t.pnml")
+    b.add_place("p0", "init", 1, loc)
+    b.add_place("a", "arm.exec", 0, loc)
+    b.add_place("f", "fail", 0, loc)
+    b.add_transition("t0", "arm.start", loc)
+    b.add_transition("t1", "arm.fail", loc)  # default guard arm.failed
+    for s_, d in (("p0", "t0"), ("t0", "a"), ("a", "t1"), ("t1", "f")):
+        b.add_arc(s_, d, 1, loc)
+    plan = b.build()
+
+    def factory(name: str, place: int):
+        raise RuntimeError("no arm driver")
+
+    obs = Recorder()
+    ex = Executor(plan, factory, observers=[obs])
+    assert ex.run(5) == "fail"
+    kinds = [(e.kind, e.action) for e in obs.events if isinstance(e, ActionEvent)]
+    assert ("error", "arm") in kinds and ("fail", "arm") in kinds
