@@ -30,6 +30,15 @@ def fails_clearly(argv: list[str], capsys: pytest.CaptureFixture[str], *names: s
     return err
 
 
+def train_fails_clearly(
+    video_dir: Path, annotations: Path, capsys: pytest.CaptureFixture[str], *names: str
+) -> str:
+    """`fails_clearly` for ``train`` (a tiny model) on ``video_dir`` with the ``annotations`` file."""
+    return fails_clearly(
+        ["train", str(video_dir), str(annotations), "--out", str(video_dir / "m"), *TINY], capsys, *names
+    )
+
+
 @pytest.fixture()
 def empty_video(tmp_path: Path) -> Path:
     path = tmp_path / "empty.avi"
@@ -100,18 +109,7 @@ def test_train_with_a_missing_annotations_file(
     dataset: tuple[Path, Path], capsys: pytest.CaptureFixture[str]
 ) -> None:
     video_dir, annotations = dataset
-    fails_clearly(
-        [
-            "train",
-            str(video_dir),
-            str(annotations.with_name("x.csv")),
-            "--out",
-            str(video_dir / "m"),
-            *TINY,
-        ],
-        capsys,
-        "x.csv",
-    )
+    train_fails_clearly(video_dir, annotations.with_name("x.csv"), capsys, "x.csv")
 
 
 @pytest.mark.parametrize(
@@ -128,12 +126,7 @@ def test_train_with_a_bad_annotations_file(
 ) -> None:
     video_dir, annotations = dataset
     annotations.write_text(content)
-    fails_clearly(
-        ["train", str(video_dir), str(annotations), "--out", str(video_dir / "m"), *TINY],
-        capsys,
-        "annotations.csv",
-        expected,
-    )
+    train_fails_clearly(video_dir, annotations, capsys, "annotations.csv", expected)
 
 
 def test_train_on_a_video_that_is_not_there_or_corrupt(
@@ -141,18 +134,10 @@ def test_train_on_a_video_that_is_not_there_or_corrupt(
 ) -> None:
     video_dir, annotations = dataset
     annotations.write_text("video,time_s,engagement\nmissing.avi,1,0.5\n")
-    fails_clearly(
-        ["train", str(video_dir), str(annotations), "--out", str(video_dir / "m"), *TINY],
-        capsys,
-        "missing.avi",
-    )
+    train_fails_clearly(video_dir, annotations, capsys, "missing.avi")
     (video_dir / "broken.avi").write_bytes(b"\x00" * 1000)
     annotations.write_text("video,time_s,engagement\nbroken.avi,1,0.5\n")
-    fails_clearly(
-        ["train", str(video_dir), str(annotations), "--out", str(video_dir / "m"), *TINY],
-        capsys,
-        "broken.avi",
-    )
+    train_fails_clearly(video_dir, annotations, capsys, "broken.avi")
 
 
 def test_train_with_annotations_past_the_end(
@@ -160,12 +145,7 @@ def test_train_with_annotations_past_the_end(
 ) -> None:
     video_dir, annotations = dataset
     annotations.write_text("video,time_s,engagement\nclip0.avi,1,0.5\nclip0.avi,95,0.5\n")
-    fails_clearly(
-        ["train", str(video_dir), str(annotations), "--out", str(video_dir / "m"), *TINY],
-        capsys,
-        "clip0.avi",
-        "past the end",
-    )
+    train_fails_clearly(video_dir, annotations, capsys, "clip0.avi", "past the end")
 
 
 def test_train_with_too_little_data_to_validate(
@@ -173,11 +153,7 @@ def test_train_with_too_little_data_to_validate(
 ) -> None:
     video_dir, annotations = dataset
     annotations.write_text("video,time_s,engagement\nclip0.avi,1,0.5\nclip0.avi,2,0.6\n")
-    fails_clearly(
-        ["train", str(video_dir), str(annotations), "--out", str(video_dir / "m"), *TINY],
-        capsys,
-        "validation",
-    )
+    train_fails_clearly(video_dir, annotations, capsys, "validation")
 
 
 def test_a_real_process_exits_non_zero_without_a_traceback(tmp_path: Path) -> None:

@@ -22,6 +22,7 @@ from pnpy.monitors import (
     ActionStarted,
     ConsoleMonitor,
     EngagementMonitor,
+    EngagementRecord,
     EpisodeRecorder,
     JsonlLog,
     MarkingChanged,
@@ -183,6 +184,11 @@ def test_engagement_per_action_mean_count_unknown_and_level():
     assert [(e.action, e.level, e.status) for e in published] == [
         ("say_hello", "LOW", "finished"), ("wait_2", "HIGH", "finished"), ("goto_A", None, "finished"),
     ]
+
+
+def test_engagement_record_as_event():
+    rec = EngagementRecord("tour", "wait_2", "p3", 0.5, 2.5, 0.7, 2, 1, "HIGH", "finished")
+    assert rec.event(2.5) == ActionEngagement(2.5, "tour", "wait_2", "p3", 0.5, 2.5, 0.7, 2, 1, "HIGH", "finished")
 
 
 class Idle(Action):

@@ -112,6 +112,11 @@ def run_pnpy(ros: Ros, *args: Any) -> subprocess.CompletedProcess:
     )
 
 
+def plan_args(plan: Any, bindings: Path, log: Path, name: str, *more: Any) -> list[Any]:
+    """The arguments of ``pnpy ros run`` for ``plan`` at 40 Hz, logging to ``log``, quiet, as node ``name``."""
+    return [plan, "--bindings", bindings, "--rate", 40, "--log", log, "-q", "--name", name, *more]
+
+
 def read_log(path: Path) -> list[dict[str, Any]]:
     return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
 
@@ -157,21 +162,7 @@ def test_tour_runs_over_ros_to_its_goal(ros: Ros) -> None:
         ros.env,
         ros.tmp / "pub_tour.log",
     ):
-        r = run_pnpy(
-            ros,
-            "plans/museum/tour.yaml#death",
-            "--bindings",
-            bindings,
-            "--rate",
-            40,
-            "--log",
-            log,
-            "--store",
-            store,
-            "-q",
-            "--name",
-            "pnpy_tour",
-        )
+        r = run_pnpy(ros, *plan_args("plans/museum/tour.yaml#death", bindings, log, "pnpy_tour", "--store", store))
     assert r.returncode == 0, r.stdout + r.stderr
     assert "goal reached: ended" in r.stdout
     events = read_log(log)
@@ -215,19 +206,7 @@ ros:
 def test_aborted_rejected_timed_out_and_failed_calls_fail_with_their_reason(ros: Ros) -> None:
     bindings = ros.bindings("failures.ros.yaml", FAILURE_BINDINGS)
     log = ros.tmp / "failures.jsonl"
-    r = run_pnpy(
-        ros,
-        PLANS / "failures.yaml",
-        "--bindings",
-        bindings,
-        "--rate",
-        40,
-        "--log",
-        log,
-        "-q",
-        "--name",
-        "pnpy_failures",
-    )
+    r = run_pnpy(ros, *plan_args(PLANS / "failures.yaml", bindings, log, "pnpy_failures"))
     assert r.returncode == 0, r.stdout + r.stderr
     assert "goal reached: long" in r.stdout  # the result fluent longFib was set from the result
     done = ended(read_log(log))
@@ -257,9 +236,7 @@ def test_server_dying_in_the_middle_of_a_goal_fails_the_action(ros: Ros) -> None
     with spawn(
         [PY, HELPERS / "dying_server.py", "--prefix", ros.prefix, "--record", ros.record], ros.env, ros.tmp / "die.log"
     ) as server:
-        r = run_pnpy(
-            ros, PLANS / "die.yaml", "--bindings", bindings, "--rate", 40, "--log", log, "-q", "--name", "pnpy_die"
-        )
+        r = run_pnpy(ros, *plan_args(PLANS / "die.yaml", bindings, log, "pnpy_die"))
         assert server.wait(10) == 17  # it really died, in the middle of the goal
     assert r.returncode == 0, r.stdout + r.stderr
     assert "goal reached: recovered" in r.stdout
@@ -280,19 +257,7 @@ ros:
 def test_guards_read_goal_feedback_and_ending_a_running_goal_cancels_it(ros: Ros) -> None:
     bindings = ros.bindings("feedback.ros.yaml", FEEDBACK_BINDINGS)
     log = ros.tmp / "feedback.jsonl"
-    r = run_pnpy(
-        ros,
-        PLANS / "feedback.yaml",
-        "--bindings",
-        bindings,
-        "--rate",
-        40,
-        "--log",
-        log,
-        "-q",
-        "--name",
-        "pnpy_feedback",
-    )
+    r = run_pnpy(ros, *plan_args(PLANS / "feedback.yaml", bindings, log, "pnpy_feedback"))
     assert r.returncode == 0, r.stdout + r.stderr
     assert "goal reached: enough" in r.stdout  # fibWatch.feedback.sequence.5>3 held while the goal ran
     assert ended(read_log(log))["fibWatch"]["status"] == "ended"  # cut short by the plan
@@ -390,8 +355,7 @@ def test_policy_switch_applies_from_the_next_choice_point(ros: Ros) -> None:
     log = ros.tmp / "choices.jsonl"
     observer = Observer(ros.domain, "pnpy_policy")
     try:
-        args = [PY, "-m", "pnpy.cli", "ros", "run", PLANS / "choices.yaml", "--bindings", bindings, "--rate", 40]
-        args += ["--log", log, "-q", "--name", "pnpy_policy"]
+        args = [PY, "-m", "pnpy.cli", "ros", "run", *plan_args(PLANS / "choices.yaml", bindings, log, "pnpy_policy")]
         with spawn(args, ros.env, ros.tmp / "node_policy.log", ready=False) as node:
             observer.wait_for(
                 lambda: any(e.get("goal") in (11, 12) for e in ros.recorded()), 40, "the first choice's goal"
@@ -437,19 +401,7 @@ def test_guards_read_topics_and_engagement_comes_from_the_detector_topic(ros: Ro
         f"{ros.prefix}/engagement=0.9",
     ]
     with spawn([PY, HELPERS / "publisher.py", *topics], ros.env, ros.tmp / "pub_sensing.log"):
-        r = run_pnpy(
-            ros,
-            PLANS / "sensing.yaml",
-            "--bindings",
-            bindings,
-            "--rate",
-            40,
-            "--log",
-            log,
-            "-q",
-            "--name",
-            "pnpy_sensing",
-        )
+        r = run_pnpy(ros, *plan_args(PLANS / "sensing.yaml", bindings, log, "pnpy_sensing"))
     assert r.returncode == 0, r.stdout + r.stderr
     events = read_log(log)
     started = [e["action"] for e in events if e["event"] == "action_started"]
@@ -479,7 +431,7 @@ def test_engagement_from_camera_images_goes_through_pnpys_estimator(ros: Ros) ->
     with spawn(
         [PY, HELPERS / "publisher.py", "--image", f"{ros.prefix}/camera=rgb8"], ros.env, ros.tmp / "pub_image.log"
     ):
-        r = run_pnpy(ros, plan, "--bindings", bindings, "--rate", 40, "--log", log, "-q", "--name", "pnpy_image")
+        r = run_pnpy(ros, *plan_args(plan, bindings, log, "pnpy_image"))
     assert r.returncode == 0, r.stdout + r.stderr
     record = next(e for e in read_log(log) if e["event"] == "action_engagement" and e["action"] == "fib_watch")
     assert record["count"] + record["unknown"] >= 3  # frames became samples at 10 Hz (no face in them: unknown)

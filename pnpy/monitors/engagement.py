@@ -20,6 +20,7 @@ the episode recorder stores it and the JSONL log shows it.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 from collections import deque
 from dataclasses import dataclass
@@ -69,6 +70,10 @@ class EngagementRecord:
     unknown: int
     level: str | None
     status: str
+
+    def event(self, t: float) -> ActionEngagement:
+        """This record as the `ActionEngagement` event published at clock time ``t`` (same fields)."""
+        return ActionEngagement(t, **dataclasses.asdict(self))
 
 
 class _Segment:
@@ -194,12 +199,7 @@ class EngagementMonitor:
         for listener in self._listeners:
             listener(record)
         if self.publish and self._hub is not None:
-            self._hub.publish(
-                ActionEngagement(
-                    now, record.plan, record.action, record.place, record.started_at, record.ended_at,
-                    record.mean, record.count, record.unknown, record.level, record.status,
-                )
-            )
+            self._hub.publish(record.event(now))
 
     # -- direct use -----------------------------------------------------------------------------
 

@@ -49,6 +49,9 @@ _IDLE, _WAITING, _SENT, _ACTIVE = "idle", "waiting", "sent", "active"
 
 Note = Callable[[dict[str, Any]], None]
 
+_NO_ANSWER: Any = object()
+"""What `RosAction._answer` gives for an attempt that is over or a call that raised."""
+
 
 class Endpoint:
     """The ROS side of one binding: an action client, a service client or a publisher."""
@@ -183,6 +186,28 @@ class RosAction(Action):
         with self._ros_lock:
             return gen == self._gen
 
+    def _claim_send(self) -> int | None:
+        """Move a waiting attempt to sent and stamp the time; its generation, or None when it is
+        not waiting (it was sent already, or dropped)."""
+        with self._ros_lock:
+            if self._phase != _WAITING:
+                return None
+            self._phase = _SENT
+            gen = self._gen
+        self._sent_at = self.clock.now()
+        return gen
+
+    def _answer(self, gen: int, future: Any) -> Any:
+        """The result of ``future`` for attempt ``gen``; `_NO_ANSWER` when that attempt is over,
+        or when the call raised (the exception is reported as the action's outcome)."""
+        if not self._current(gen):
+            return _NO_ANSWER
+        try:
+            return future.result()
+        except Exception as exc:
+            self.report_exception(exc)
+            return _NO_ANSWER
+
     def _waited_too_long(self) -> bool:
         return self.clock.now() - self._wait_from >= self.binding.server_timeout
 
@@ -255,12 +280,9 @@ class GoalAction(RosAction):
     def _try_send(self) -> None:
         if self._cancel_pending() or not self.endpoint.ready():
             return
-        with self._ros_lock:
-            if self._phase != _WAITING:
-                return
-            self._phase = _SENT
-            gen = self._gen
-        self._sent_at = self.clock.now()
+        gen = self._claim_send()
+        if gen is None:
+            return
         future = self.endpoint.client.send_goal_async(self._msg, feedback_callback=partial(self._on_feedback, gen))
         self.endpoint.note("goal_sent", self.name)
         future.add_done_callback(partial(self._on_goal_response, gen))
@@ -288,15 +310,11 @@ class GoalAction(RosAction):
         handle.get_result_async().add_done_callback(partial(self._on_result, gen))
 
     def _on_result(self, gen: int, future: Any) -> None:
-        if not self._current(gen):
+        response = self._answer(gen, future)
+        if response is _NO_ANSWER:
             return
         from action_msgs.msg import GoalStatus
 
-        try:
-            response = future.result()
-        except Exception as exc:
-            self.report_exception(exc)
-            return
         status = int(response.status)
         self.endpoint.note("goal_result", self.name, status=_STATUS.get(status, str(status)))
         if status == GoalStatus.STATUS_SUCCEEDED:
@@ -381,22 +399,15 @@ class ServiceCall(RosAction):
     def _try_call(self) -> None:
         if not self.endpoint.ready():
             return
-        with self._ros_lock:
-            if self._phase != _WAITING:
-                return
-            self._phase = _SENT
-            gen = self._gen
-        self._sent_at = self.clock.now()
+        gen = self._claim_send()
+        if gen is None:
+            return
         self._future = self.endpoint.client.call_async(self._msg)
         self._future.add_done_callback(partial(self._on_response, gen))
 
     def _on_response(self, gen: int, future: Any) -> None:
-        if not self._current(gen):
-            return
-        try:
-            response = future.result()
-        except Exception as exc:
-            self.report_exception(exc)
+        response = self._answer(gen, future)
+        if response is _NO_ANSWER:
             return
         if response is None:
             self.fail("failed")
