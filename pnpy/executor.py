@@ -16,7 +16,7 @@ running are ended.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Callable, Iterable, Protocol
+from typing import Callable, Iterable, Protocol
 
 from pnpy.executable import Executable, ExecutableFactory
 from pnpy.petri.net import TokenGame
@@ -462,8 +462,3 @@ class SubPlanExecutable:
     @property
     def failed(self) -> bool:
         return self.child.status == FAIL
-
-
-def attach(executor: Executor, observer: Any) -> None:
-    """Add an observer to a running executor (and to sub-plans it starts later)."""
-    executor.observers.append(observer)

@@ -9,7 +9,7 @@ default guards, guard parsing) so the executor and the analyses never look at la
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Callable
+from typing import Any
 
 from pnpy.diagnostics import Diagnostic, Location, PlanError
 from pnpy.guards import Guard, GuardSyntaxError, internal_condition, parse_guard
@@ -326,6 +326,3 @@ def action_name_parts(executable: str) -> tuple[str | None, str, list[str]]:
         robot, rest = None, executable
     action, *params = rest.split("_")
     return robot, action, params
-
-
-PlanLoader = Callable[[str], Plan]

@@ -16,6 +16,8 @@ import logging
 import sys
 from typing import Any
 
+from pnpy.settings import POLICIES
+
 __all__ = ["cmd_run", "register"]
 
 EXIT_OK, EXIT_ERROR, EXIT_USAGE, EXIT_PLAN_FAILED, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
@@ -43,7 +45,7 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("--store", metavar="FILE.sqlite", help="record the run as an episode of this episode store")
     p.add_argument("--strict", action="store_true", help="upstream goal/fail rule (all goal places exactly marked)")
-    p.add_argument("--policy", choices=["static", "ucbvi", "greedy", "random"],
+    p.add_argument("--policy", choices=POLICIES,
                    help="choice policy (default static; ucbvi/greedy rebuild the model from --store)")
     p.add_argument("--settings", metavar="FILE.yaml", help="settings file: policy, sigma, optimistic, seed")
     p.add_argument("-q", "--quiet", action="store_true", help="print only the result line")

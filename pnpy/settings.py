@@ -20,6 +20,7 @@ import yaml
 from pnpy.diagnostics import Location, PlanError
 
 POLICIES = ("static", "ucbvi", "greedy", "random")
+"""The choice policies, everywhere one is named (settings, command lines, the ROS node)."""
 KEYS = {"policy": str, "sigma": (int, float), "optimistic": bool, "seed": int}
 
 

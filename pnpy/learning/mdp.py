@@ -123,6 +123,7 @@ class Deployment:
         declared_init = [p.meta.get("learning", {}).get("initial") for p in plans if isinstance(p.meta.get("learning"), dict)]
         self.initial_previous = initial_previous or next((i for i in declared_init if i), None) or self.actions[0]
         self.initial_level = initial_level
+        self._decision_cache: dict[tuple[str, tuple[int, ...], str], frozenset[str]] | None = None
         self._radix = (len(self.plan_names), 2**self.n_flags, len(self.actions), len(LEVELS), len(self.terminals))
 
     # -- encoding -------------------------------------------------------------------------
@@ -198,9 +199,9 @@ class Deployment:
     def admissible(self, s: MdpState) -> list[int] | None:
         """C_s of a decision state, by its (plan, flags, previous action); None if the nets
         never reach it."""
-        cache = getattr(self, "_decision_cache", None)
-        if cache is None:
-            cache = self._decision_cache = self.decision_states()
+        if self._decision_cache is None:
+            self._decision_cache = self.decision_states()
+        cache = self._decision_cache
         acts = cache.get((s.plan, s.flags, s.previous))
         return sorted(self.action_id[a] for a in acts) if acts else None
 

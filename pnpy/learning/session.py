@@ -23,10 +23,11 @@ from dataclasses import dataclass
 from typing import Any, Callable, Protocol
 
 from pnpy.executor import ActionEvent, Choice, Executor, PlanEnded
-from pnpy.learning.mdp import LEVELS, NO_TERMINAL, Deployment, MdpState
+from pnpy.learning.mdp import NO_TERMINAL, Deployment, MdpState
 from pnpy.learning.ucbvi import UCBVI
+from pnpy.settings import POLICIES
 
-POLICIES = ("static", "ucbvi", "greedy", "random")
+__all__ = ["POLICIES", "LearningSession", "MonitorRecords", "state_from_key", "static_default"]
 
 LEVEL_BINS = {"LOW": (0.0, 1 / 3), "MEDIUM": (1 / 3, 2 / 3), "HIGH": (2 / 3, 1.0)}
 
@@ -264,10 +265,6 @@ class _Episode:
     def episode_id(self) -> int | None:
         eid = self._episode_id
         return eid() if callable(eid) else eid
-
-    @property
-    def state_id(self) -> int:
-        return self.session.deployment.encode(self.state)
 
     def action_started(self, place: int, action: str) -> None:
         self._flush()

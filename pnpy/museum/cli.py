@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from pnpy.settings import POLICIES
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     from pnpy.museum.study import StudyConfig, TOURS_PER_WEEK
@@ -27,7 +29,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                       help="untried pairs start at Q=H-h (default: explores beyond the static data)")
     init.add_argument("--paper-init", dest="optimistic", action="store_false",
                       help="untried pairs keep Q=0, as the paper's sparse update (see docs/learning.md)")
-    p.add_argument("--policy", default="ucbvi", choices=["ucbvi", "greedy", "random", "static"],
+    p.add_argument("--policy", default="ucbvi", choices=POLICIES,
                    help="the policy of the learning phase (default ucbvi)")
     p.add_argument("--no-figures", action="store_true")
     p.add_argument("--quiet", action="store_true", help="no progress bar")

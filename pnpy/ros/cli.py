@@ -23,6 +23,8 @@ import logging
 import sys
 from typing import Any
 
+from pnpy.settings import POLICIES
+
 __all__ = ["register"]
 
 
@@ -57,7 +59,7 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument(
         "--policy",
-        choices=("static", "ucbvi", "greedy", "random"),
+        choices=POLICIES,
         help="choice policy (default: the settings file's, else static)",
     )
     p.add_argument("--settings", metavar="FILE.yaml", help="settings file: policy, sigma, optimistic, seed")
