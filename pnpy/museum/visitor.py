@@ -147,14 +147,53 @@ class VisitorModelError(ValueError):
 
 
 def load_visitor_model(spec: str = DEFAULT_MODEL, **params: object) -> VisitorModel:
-    """Import "module:Class" and build it with `params` (one-line VisitorModelError on failure)."""
-    module_name, sep, attr = spec.partition(":")
+    """Import "module:Class" or "path/to/file.py:Class" and build it with `params`.
+
+    A file path (ending in .py or containing a path separator; relative to the current
+    directory or absolute) is imported once per resolved path under a module name of its own,
+    so test fixtures and one-off models need not be installed; its folder is on `sys.path`
+    only while it is imported. Any failure is a one-line VisitorModelError.
+    """
+    module_name, sep, attr = spec.rpartition(":")
     if not sep or not module_name or not attr:
-        raise VisitorModelError(f"visitor model {spec!r}: expected 'module:Class', e.g. {DEFAULT_MODEL!r}")
-    try:
-        module = importlib.import_module(module_name)
-    except ImportError as exc:
-        raise VisitorModelError(f"visitor model {spec!r}: cannot import {module_name!r}: {exc}") from None
+        raise VisitorModelError(
+            f"visitor model {spec!r}: expected 'module:Class' or 'path/to/file.py:Class', e.g. {DEFAULT_MODEL!r}"
+        )
+    if module_name.endswith(".py") or "/" in module_name or "\\" in module_name:
+        import hashlib
+        from importlib.util import module_from_spec, spec_from_file_location
+        from pathlib import Path
+
+        path = Path(module_name).expanduser().resolve()
+        if not path.is_file():
+            raise VisitorModelError(f"visitor model {spec!r}: no such file {module_name!r}")
+        digest = hashlib.sha1(str(path).encode("utf-8")).hexdigest()[:12]
+        unique = "_pnpy_visitor_file_" + "".join(c if c.isalnum() else "_" for c in path.stem) + "_" + digest
+        module = sys.modules.get(unique)
+        if module is None:
+            file_spec = spec_from_file_location(unique, path)
+            if file_spec is None or file_spec.loader is None:
+                raise VisitorModelError(f"visitor model {spec!r}: cannot import {module_name!r}")
+            module = module_from_spec(file_spec)
+            sys.modules[unique] = module  # dataclasses and pickle look classes up by module name
+            folder = str(path.parent)
+            sys.path.insert(0, folder)
+            try:
+                file_spec.loader.exec_module(module)
+            except Exception as exc:  # noqa: BLE001 - any error in the file is a load failure
+                del sys.modules[unique]
+                first = str(exc).splitlines()[0] if str(exc) else ""
+                raise VisitorModelError(
+                    f"visitor model {spec!r}: cannot import {module_name!r}: {type(exc).__name__}: {first}"
+                ) from None
+            finally:
+                if folder in sys.path:
+                    sys.path.remove(folder)
+    else:
+        try:
+            module = importlib.import_module(module_name)
+        except ImportError as exc:
+            raise VisitorModelError(f"visitor model {spec!r}: cannot import {module_name!r}: {exc}") from None
     try:
         factory = getattr(module, attr)
     except AttributeError:
