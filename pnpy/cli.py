@@ -23,6 +23,7 @@ PLUGIN_COMMANDS = (
     "pnpy.runner_cli",
     "pnpy.learning.cli",
     "pnpy.museum.cli",
+    "pnpy.museum.reference_cli",
     "pnpy.engagement.cli",
     "pnpy.ros.cli",
 )

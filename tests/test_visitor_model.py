@@ -32,9 +32,14 @@ def exhibit_map() -> ExhibitMap:
 
 
 @pytest.fixture(scope="module")
-def static_stats(exhibit_map):
-    """Statistics of 3000 static tours of the default model (fixed seed)."""
-    return statistics(simulate_many(DefaultVisitorModel(), exhibit_map, N_TOURS, seed=11))
+def static_tours(exhibit_map):
+    """3000 static tours of the default model (fixed seed)."""
+    return simulate_many(DefaultVisitorModel(), exhibit_map, N_TOURS, seed=11)
+
+
+@pytest.fixture(scope="module")
+def static_stats(static_tours):
+    return statistics(static_tours)
 
 
 # ------------------------------------------------------------------------- exhibit map
@@ -251,8 +256,57 @@ def test_visitors_differ(static_stats, exhibit_map):
 # ------------------------------------------------------------------------ calibration
 
 
-def test_completion_rate_is_like_the_static_deployment(static_stats):
-    assert 0.14 <= static_stats.completion_rate <= 0.22
+def test_completion_rate_is_like_the_static_deployment(static_stats, static_tours, exhibit_map):
+    """Ended = reached endTour; completed (the paper) = ended after describing every exhibit."""
+    assert 0.14 <= static_stats.ended_rate <= 0.22
+    assert static_stats.completion_rate <= static_stats.ended_rate
+    complete = [r.outcome == "ended" and r.described == exhibit_map.tour(r.tour).n_exhibits for r in static_tours]
+    assert static_stats.completion_rate == pytest.approx(sum(complete) / len(static_tours))
+    for tour, share in static_stats.completion_by_tour.items():
+        mine = [c for r, c in zip(static_tours, complete) if r.tour == tour]
+        assert (share.k, share.n) == (sum(mine), len(mine))
+
+
+def test_a_tour_that_skips_exhibits_ends_without_completing(exhibit_map):
+    """An explicit order of two exhibits of five: tours end, none completes."""
+    results = simulate_many(DefaultVisitorModel(), exhibit_map, 300, seed=12, tours=["art"], order=[3, 1])
+    s = statistics(results)
+    assert s.ended_rate > 0.2 and s.completion_rate == 0.0
+    assert max(r.described for r in results) == 2 and s.ended_by_tour["art"].n == 300
+
+
+@pytest.mark.parametrize("rule", ["engaged", "high", "asked_or_high", "asked_and_engaged"])
+def test_describe_more_rules_follow_the_observed_level(exhibit_map, rule):
+    """Describe more after a describeExhibit exactly when the rule says so of its level and request."""
+    from pnpy.museum.calibration import gives_more
+
+    seen = {"more": 0, "none": 0}
+
+    class Spy:
+        def new_visitor(self, tour, rng):
+            inner = DefaultVisitorModel().new_visitor(tour, rng)
+            last: dict = {}
+
+            class V:
+                def respond(self, ctx):
+                    if ctx.kind in ("gotoExhibit", "endTour") and "desc" in last:
+                        level, asked = last.pop("desc")
+                        assert not gives_more(rule, level, asked)
+                        seen["none"] += 1
+                    if ctx.kind == "describeMoreExhibit":
+                        level, asked = last.pop("desc")
+                        assert gives_more(rule, level, asked) and ctx.asked_more == asked
+                        seen["more"] += 1
+                    resp = inner.respond(ctx)
+                    if ctx.kind == "describeExhibit" and resp.outcome is None:
+                        mean = sum(v for _, v in resp.samples) / len(resp.samples)
+                        last["desc"] = (level_of(mean), resp.asks_more)
+                    return resp
+
+            return V()
+
+    simulate_many(Spy(), exhibit_map, 200, seed=14, more=rule)
+    assert seen["more"] > 10 and seen["none"] > 10
 
 
 def test_low_first_stop_costs_continuation(static_stats):
@@ -318,7 +372,9 @@ def test_order_and_extra_information_matter(exhibit_map):
 def test_calibrate_script_prints_the_statistics(capsys):
     assert calibrate_main(["--calibrate", "--tours", "200", "--seed", "2"]) == 0
     out = capsys.readouterr().out
-    assert "completion rate" in out and "continuation after stop 1" in out and "stop 0" in out
+    assert "completion rate" in out and "ended rate" in out and "continuation after stop 1" in out and "stop 0" in out
+    assert calibrate_main(["--calibrate", "--tours", "50", "--order", "3,1,2", "--more", "high"]) == 0
+    assert "order: 3,1,2" in capsys.readouterr().out
     assert calibrate_main(["--calibrate", "--tours", "10", "--model", "nope"]) == 1
     assert "expected 'module:Class'" in capsys.readouterr().out
 

@@ -4,17 +4,23 @@
 (describeTour, then gotoExhibit_k, describeExhibit, describeMoreExhibit only when asked, for
 k = 1..n, then endTour), or in another exhibit order / describe-more rule, by calling the
 model directly. `statistics` summarises many such tours as the paper reports the static
-deployment; `python -m pnpy.museum.visitor --calibrate` prints them.
+deployment; `python -m pnpy.museum.visitor --calibrate` prints them. `TourRun` is one tour
+in progress; it can be cloned, so that `pnpy.museum.reference` can branch many policies off
+one visitor.
 
-Definitions (shared with pnpy.report): a stop k >= 1 is reached when its describeExhibit
-starts; stop 0 is describeTour. The level at a stop is that of the mean engagement of its
-describeExhibit (describeTour for stop 0). A tour continues after stop k when it reaches stop
-k + 1 or ends with endTour.
+Definitions: an exhibit is *visited* when its describeExhibit starts; a tour is *completed*
+(the paper: "tours that terminate after visiting all the stops") when it reached endTour
+(outcome `ended`) after describing every exhibit of the tour; `ended_rate` counts the tours
+that reached endTour at all. A stop k >= 1 is reached when its describeExhibit starts; stop 0
+is describeTour. The level at a stop is that of the mean engagement of its describeExhibit
+(describeTour for stop 0). A tour continues after stop k when it reaches stop k + 1 or ends
+with endTour.
 """
 
 from __future__ import annotations
 
 import argparse
+import copy
 import math
 import random
 import statistics as stats_mod
@@ -28,10 +34,14 @@ from pnpy.museum.visitor import DEFAULT_MODEL, LEVELS, VisitorModel, level_of, l
 from pnpy.report.metrics import Share
 
 __all__ = [
+    "MORE_RULES",
     "CalibrationStats",
     "SimTour",
     "StopRecord",
+    "TourRun",
+    "exhibit_order",
     "format_statistics",
+    "gives_more",
     "main",
     "simulate_many",
     "simulate_tour",
@@ -41,7 +51,28 @@ __all__ = [
 #: An exhibit order: "static" (1..n), "nearest" (closest unvisited next), "appeal" (most
 #: appealing first), an explicit list of ids, or a function (map, tour) -> ids.
 Order = str | Sequence[int] | Callable[[ExhibitMap, str], Sequence[int]]
-MORE_RULES = ("asked", "always", "never")
+
+#: Describe-more rules, each a function of what a learner observes after a describeExhibit:
+#: the level of that action's mean engagement (None without samples) and whether the visitor
+#: asked for more.
+_RULES: dict[str, Callable[[str | None, bool], bool]] = {
+    "asked": lambda level, asked: asked,
+    "always": lambda level, asked: True,
+    "never": lambda level, asked: False,
+    "engaged": lambda level, asked: level in ("MEDIUM", "HIGH"),
+    "high": lambda level, asked: level == "HIGH",
+    "asked_or_high": lambda level, asked: asked or level == "HIGH",
+    "asked_and_engaged": lambda level, asked: asked and level in ("MEDIUM", "HIGH"),
+}
+MORE_RULES: tuple[str, ...] = tuple(_RULES)
+
+
+def gives_more(rule: str, level: str | None, asked: bool) -> bool:
+    """Whether describe-more rule `rule` says describeMoreExhibit after this describeExhibit."""
+    try:
+        return _RULES[rule](level, asked)
+    except KeyError:
+        raise ValueError(f"unknown describe-more rule {rule!r}; use one of {', '.join(MORE_RULES)}") from None
 
 
 @dataclass(frozen=True)
@@ -69,7 +100,17 @@ class SimTour:
     means: tuple[float, ...]
     """Mean engagement of each action that had samples, in order."""
     drop_kind: str | None = None
-    """Kind of the action the visitor dropped out during (None when completed)."""
+    """Kind of the action the visitor dropped out during (None when it ended)."""
+
+    @property
+    def ended(self) -> bool:
+        """The tour reached endTour (whatever it showed)."""
+        return self.outcome == "ended"
+
+    @property
+    def completed(self) -> bool:
+        """The paper's completion: ended after describing every exhibit of the tour."""
+        return self.outcome == "ended" and self.described >= self.n_exhibits
 
 
 def exhibit_order(order: Order, exhibit_map: ExhibitMap, tour: str) -> list[int]:
@@ -97,6 +138,82 @@ def exhibit_order(order: Order, exhibit_map: ExhibitMap, tour: str) -> list[int]
     return [int(k) for k in order]
 
 
+class TourRun:
+    """One tour in progress: a visitor, its trace, and what the stand-in records of it.
+
+    `act(action)` runs one action; `clone()` copies the whole state (the visitor included) so
+    that two policies can go on from the same point and see the same visitor.
+    """
+
+    def __init__(self, model: VisitorModel, exhibit_map: ExhibitMap, tour: str, rng: random.Random, t0: float = 0.0) -> None:
+        self.model = model
+        self.exhibit_map = exhibit_map
+        self.visitor = model.new_visitor(tour, rng)
+        self.trace = TourTrace(tour, exhibit_map.tour(tour).n_exhibits, t0)
+        self.levels: list[str | None] = []
+        self.asked: list[tuple[int, str | None, bool]] = []
+        self.means: list[float] = []
+        self.last_level: str | None = None
+        """Level of the last action's mean engagement (None without samples)."""
+        self.drop_kind: str | None = None
+
+    @property
+    def dropped(self) -> bool:
+        return self.trace.outcome not in (None, "ended")
+
+    def act(self, action: str) -> bool:
+        """Run one action; True while the visitor stays."""
+        ctx, resp = self.trace.run(self.visitor, action, self.exhibit_map)
+        mean = self.trace.history[-1].mean_engagement
+        if mean is not None:
+            self.means.append(mean)
+        level = self.last_level = None if mean is None else level_of(mean)
+        if ctx.kind in ("describeTour", "describeExhibit"):
+            self.levels.append(level)
+        if ctx.kind == "describeExhibit" and resp.outcome is None:
+            self.asked.append((ctx.stop_index, level, self.trace.asked_more))
+        if resp.outcome is not None:
+            self.drop_kind = ctx.kind
+        return resp.outcome is None
+
+    def show(self, exhibit: int, more: str) -> bool:
+        """Walk to `exhibit`, describe it, and describe more when rule `more` says so."""
+        if not (self.act(f"gotoExhibit_{exhibit}") and self.act("describeExhibit")):
+            return False
+        if gives_more(more, self.last_level, self.trace.asked_more):
+            return self.act("describeMoreExhibit")
+        return True
+
+    def clone(self) -> TourRun:
+        """An independent copy (the visitor deep-copied; the model and the map shared)."""
+        new = copy.copy(self)
+        memo: dict[int, object] = {id(self.model): self.model, id(self.exhibit_map): self.exhibit_map}
+        for value in getattr(self.visitor, "__dict__", {}).values():
+            if type(value) is random.Random:  # copying its state directly is much faster than deepcopy
+                twin = random.Random()
+                twin.setstate(value.getstate())
+                memo[id(value)] = twin
+        new.visitor = copy.deepcopy(self.visitor, memo)
+        new.trace = copy.copy(self.trace)
+        new.trace.__dict__.update({k: list(v) for k, v in vars(self.trace).items() if isinstance(v, list)})
+        new.levels, new.asked, new.means = list(self.levels), list(self.asked), list(self.means)
+        return new
+
+    def result(self) -> SimTour:
+        """The finished tour (call after endTour or a drop-out)."""
+        trace = self.trace
+        described = sum(1 for r in trace.history if r.kind == "describeExhibit")
+        outcome = trace.outcome or "ended"
+        levels = self.levels
+        stops = tuple(
+            StopRecord(k, levels[k] if k < len(levels) else None, described > k or outcome == "ended")
+            for k in range(described + 1)
+        )
+        return SimTour(
+            trace.tour, trace.n_exhibits, outcome, described, stops, tuple(self.asked), tuple(self.means), self.drop_kind
+        )
+
+
 def simulate_tour(
     model: VisitorModel,
     exhibit_map: ExhibitMap,
@@ -109,46 +226,10 @@ def simulate_tour(
     """One tour with a fresh visitor: `order` of exhibits, describe-more rule `more`."""
     if more not in MORE_RULES:
         raise ValueError(f"unknown describe-more rule {more!r}; use one of {', '.join(MORE_RULES)}")
-    visitor = model.new_visitor(tour, rng)
-    trace = TourTrace(tour, exhibit_map.tour(tour).n_exhibits, t0)
-    levels: list[str | None] = []
-    asked: list[tuple[int, str | None, bool]] = []
-    means: list[float] = []
-
-    def act(action: str) -> bool:
-        """Run one action; True while the visitor stays."""
-        ctx, resp = trace.run(visitor, action, exhibit_map)
-        mean = trace.history[-1].mean_engagement
-        if mean is not None:
-            means.append(mean)
-        level = None if mean is None else level_of(mean)
-        if ctx.kind in ("describeTour", "describeExhibit"):
-            levels.append(level)
-        if ctx.kind == "describeExhibit" and resp.outcome is None:
-            asked.append((ctx.stop_index, level, trace.asked_more))
-        return resp.outcome is None
-
-    drop_kind: str | None = None
-    plan = ["describeTour"]
-    for k in exhibit_order(order, exhibit_map, tour):
-        plan += [f"gotoExhibit_{k}", "describeExhibit", "?more"]
-    plan.append("endTour")
-    for step in plan:
-        if step == "?more":
-            give = more == "always" or (more == "asked" and trace.asked_more)
-            if not give:
-                continue
-            step = "describeMoreExhibit"
-        if not act(step):
-            drop_kind = trace.history[-1].kind
-            break
-    described = sum(1 for r in trace.history if r.kind == "describeExhibit")
-    outcome = trace.outcome or "ended"
-    stops = tuple(
-        StopRecord(k, levels[k] if k < len(levels) else None, described > k or outcome == "ended")
-        for k in range(described + 1)
-    )
-    return SimTour(tour, trace.n_exhibits, outcome, described, stops, tuple(asked), tuple(means), drop_kind)
+    run = TourRun(model, exhibit_map, tour, rng, t0)
+    if run.act("describeTour") and all(run.show(k, more) for k in exhibit_order(order, exhibit_map, tour)):
+        run.act("endTour")
+    return run.result()
 
 
 def simulate_many(
@@ -175,7 +256,11 @@ class CalibrationStats:
 
     tours: int
     completion_rate: float
+    """Tours that ended after describing every exhibit (the paper's completion)."""
+    ended_rate: float
+    """Tours that reached endTour at all (outcome `ended`), whatever they showed."""
     exhibits_mean: float
+    """Exhibits described (describeExhibit started) per tour."""
     engagement_mean: float
     continuation_by_stop: dict[int, Share]
     continuation: dict[tuple[int, str], Share]
@@ -195,6 +280,7 @@ class CalibrationStats:
     visitor_variance: float
     """Variance over tours of the visitor's mean engagement."""
     completion_by_tour: dict[str, Share] = field(default_factory=dict)
+    ended_by_tour: dict[str, Share] = field(default_factory=dict)
 
     @property
     def first_stop_gap(self) -> float:
@@ -236,7 +322,8 @@ def statistics(results: Sequence[SimTour]) -> CalibrationStats:
     visitor_means = [sum(r.means) / len(r.means) for r in results if r.means]
     return CalibrationStats(
         tours=n,
-        completion_rate=sum(r.outcome == "ended" for r in results) / n,
+        completion_rate=sum(r.completed for r in results) / n,
+        ended_rate=sum(r.ended for r in results) / n,
         exhibits_mean=sum(r.described for r in results) / n,
         engagement_mean=sum(all_means) / len(all_means) if all_means else float("nan"),
         continuation_by_stop=_tally((s.stop, s.continued) for s in stops),
@@ -250,7 +337,8 @@ def statistics(results: Sequence[SimTour]) -> CalibrationStats:
         stopped_share=sum(r.outcome == "stopped" for r in drops) / max(1, len(drops)),
         dropout_kinds=dict(sorted(kinds.items())),
         visitor_variance=stats_mod.pvariance(visitor_means) if len(visitor_means) > 1 else 0.0,
-        completion_by_tour=_tally((r.tour, r.outcome == "ended") for r in results),
+        completion_by_tour=_tally((r.tour, r.completed) for r in results),
+        ended_by_tour=_tally((r.tour, r.ended) for r in results),
     )
 
 
@@ -262,8 +350,9 @@ def format_statistics(s: CalibrationStats) -> str:
     """The statistics as a plain-text report (paper targets in brackets)."""
     lines = [
         f"simulated static tours: {s.tours}",
-        f"completion rate:        {100 * s.completion_rate:.1f}%   [paper: about 18%]",
+        f"completion rate:        {100 * s.completion_rate:.1f}%   [paper: about 18%] (ended after every exhibit)",
         "  per tour: " + ", ".join(f"{t} {_pct(sh.share)} (n={sh.n})" for t, sh in s.completion_by_tour.items()),
+        f"ended rate:             {100 * s.ended_rate:.1f}%   (reached endTour at all)",
         f"exhibits described:     {s.exhibits_mean:.2f} per tour",
         f"engagement mean:        {s.engagement_mean:.3f}",
         "continuation after stop 1: LOW {} (n={}), MEDIUM/HIGH {} (n={}), gap {:.1f} points   [paper: about 20]".format(
@@ -298,7 +387,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--exhibits", default=None, help="exhibit map (default: plans/museum/exhibits.data.yaml)")
     ap.add_argument("--tours", type=int, default=3000, help="how many tours (default: %(default)s)")
     ap.add_argument("--seed", type=int, default=1, help="random seed (default: %(default)s)")
-    ap.add_argument("--order", default="static", help="static, nearest or appeal (default: %(default)s)")
+    ap.add_argument("--order", default="static", help="static, nearest, appeal or ids as 3,1,2 (default: %(default)s)")
     ap.add_argument("--more", default="asked", choices=MORE_RULES, help="when to describe more (default: %(default)s)")
     ap.add_argument("--compare", action="store_true", help="also compare other exhibit orders and describe-more rules")
     args = ap.parse_args(argv)
@@ -309,16 +398,30 @@ def main(argv: Sequence[str] | None = None) -> int:
         params = {"exhibits": args.exhibits} if args.exhibits and args.model == DEFAULT_MODEL else {}
         model = load_visitor_model(args.model, **params)
         exhibit_map = load_exhibits(args.exhibits)
-        results = simulate_many(model, exhibit_map, args.tours, args.seed, order=args.order, more=args.more)
+        order = _parse_order(args.order)
+        results = simulate_many(model, exhibit_map, args.tours, args.seed, order=order, more=args.more)
     except (ValueError, KeyError, OSError, PlanError) as exc:
         print(f"error: {exc}")
         return 1
     print(f"model: {args.model}   exhibits: {exhibit_map.source}   order: {args.order}   describe more: {args.more}")
     print(format_statistics(statistics(results)))
     if args.compare:
-        print("\nother policies (same visitors' model, same seed): completion, exhibits described, engagement")
+        print("\nother policies (same visitors' model, same seed): completed, ended, exhibits described, engagement")
         for order in ("static", "nearest", "appeal"):
             for rule in MORE_RULES:
                 s = statistics(simulate_many(model, exhibit_map, args.tours, args.seed, order=order, more=rule))
-                print(f"  order {order:8s} describe more {rule:7s} {_pct(s.completion_rate)}  {s.exhibits_mean:.2f}  {s.engagement_mean:.3f}")
+                print(
+                    f"  order {order:8s} describe more {rule:17s} {_pct(s.completion_rate)}  {_pct(s.ended_rate)}"
+                    f"  {s.exhibits_mean:.2f}  {s.engagement_mean:.3f}"
+                )
     return 0
+
+
+def _parse_order(text: str) -> Order:
+    """An --order argument: a named order, or exhibit ids separated by commas."""
+    if "," not in text and not text.strip().isdigit():
+        return text
+    try:
+        return [int(k) for k in text.split(",") if k.strip()]
+    except ValueError:
+        raise ValueError(f"--order {text!r}: use static, nearest, appeal or exhibit ids as 3,1,2") from None
