@@ -2,9 +2,10 @@
 
 A settings file is YAML (safe-loaded) with any of::
 
-    policy: greedy        # static | ucbvi | greedy | random
+    policy: greedy        # static | ucbvi | greedy | cautious | random
     sigma: 20             # UCBVI's bonus parameter
     optimistic: true      # untried pairs start at Q = H - h
+    paper: false          # the paper's learner configuration (see LearnerConfig, PAPER_LEARNER)
     seed: 0
 
 Command-line options override it. Plans are never edited to change how choices are made.
@@ -19,17 +20,75 @@ import yaml
 
 from pnpy.diagnostics import Location, PlanError
 
-POLICIES = ("static", "ucbvi", "greedy", "random")
+POLICIES = ("static", "ucbvi", "greedy", "cautious", "random")
 """The choice policies, everywhere one is named (settings, command lines, the ROS node)."""
-KEYS = {"policy": str, "sigma": (int, float), "optimistic": bool, "seed": int}
+KEYS = {"policy": str, "sigma": (int, float), "optimistic": bool, "paper": bool, "seed": int}
+
+DEFAULT_SIGMA = 20.0
+"""UCBVI's bonus parameter: the paper's sigma = 20 (a fast decay, for a real deployment)."""
+
+
+@dataclass(frozen=True)
+class LearnerConfig:
+    """How the learning layer builds its MDP and its UCBVI agent: the one set of defaults read by
+    the session, the study, `pnpy run`, the ROS node and settings files.
+
+    The defaults are pnpy's (docs/learning.md, "pnpy's learner and the paper's"): optimism for
+    untried pairs, counts shared by the stages (a time-homogeneous model, as Azar et al.), Q
+    capped at H - h, the plans' condition features in the state and the plans' `learning:
+    reward:` deciding which steps pay. `PAPER_LEARNER` is the paper's configuration.
+    """
+
+    sigma: float = DEFAULT_SIGMA
+    optimistic: bool = True
+    """Untried pairs start at Q = H - h (False: Q = 0, the paper's sparse update)."""
+    stage_counts: bool = False
+    """One set of counts per stage h, as the paper (False: shared by all stages)."""
+    cap_q: bool = True
+    """Q capped at H - h like V (the paper caps V only)."""
+    bonus: str = "bernstein"
+    """UCBVI's exploration bonus: "bernstein" (scales with the returns' observed variance) or
+    "hoeffding" (the paper's sqrt(1/N) + (H-h)/(sigma N))."""
+    net_bounds: bool = True
+    """Optimism bounded by the nets: an option is worth at most the rewarded steps the plan
+    still allows after it (the paper: H - h for every option)."""
+    condition_features: bool = True
+    """The conditions a plan names in `learning: features:` are state bits (the paper: none)."""
+    reward_all_steps: bool = False
+    """Every step's engagement is a reward, as the paper (False: the plans' `learning: reward:`)."""
+
+    def deployment_options(self) -> dict[str, bool]:
+        """What `Deployment(...)` / `load_deployment(...)` take from this configuration."""
+        return {"condition_features": self.condition_features, "reward_all_steps": self.reward_all_steps}
+
+
+PAPER_LEARNER = LearnerConfig(
+    optimistic=False,
+    stage_counts=True,
+    cap_q=False,
+    bonus="hoeffding",
+    net_bounds=False,
+    condition_features=False,
+    reward_all_steps=True,
+)
+"""The paper's learner: untried pairs at Q = 0, stage-dependent counts, V capped only, the state
+<v, n, a_p, e, t> without conditions, and every step's engagement as the reward."""
 
 
 @dataclass
 class Settings:
     policy: str = "static"
-    sigma: float = 20.0
+    sigma: float = DEFAULT_SIGMA
     optimistic: bool = True
+    paper: bool = False
     seed: int = 0
+
+    def learner(self) -> LearnerConfig:
+        """The learner these settings describe (`paper` first, then sigma and optimism)."""
+        from dataclasses import replace
+
+        base = PAPER_LEARNER if self.paper else LearnerConfig()
+        return replace(base, sigma=self.sigma, optimistic=self.optimistic if not self.paper else base.optimistic)
 
 
 def load_settings(path: str | Path | None) -> Settings:

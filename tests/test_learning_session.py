@@ -115,7 +115,7 @@ def test_store_records_steps_and_warm_start_rebuilds_the_model(deployment, tmp_p
     assert {e.outcome for e in store.episodes()} == {"ended"}
     rebuilt = LearningSession(deployment, policy="ucbvi", seed=1, optimistic_init=True)
     n = rebuilt.warm_start_from_store(store)
-    assert n == len(rows)
+    assert n == sum(1 for r in rows if r.h < deployment.horizon)  # steps past the horizon are not learned from
     assert rebuilt.agent.n_visited_pairs == live.agent.n_visited_pairs
     for row in rows[:40]:
         s = deployment.encode(state_from_key(row.state))

@@ -26,7 +26,44 @@ TABLE_I = {
 
 @pytest.fixture(scope="module")
 def museum() -> Deployment:
+    """The museum with the paper's state <v, n, a_p, e, t> (no condition features)."""
+    return load_deployment([str(MUSEUM)], condition_features=False)
+
+
+@pytest.fixture(scope="module")
+def museum_pnpy() -> Deployment:
+    """The museum as pnpy learns it: the plan's condition feature and rewarded steps."""
     return load_deployment([str(MUSEUM)])
+
+
+def test_condition_features_add_state_bits_read_from_the_conditions(museum_pnpy: Deployment) -> None:
+    dep = museum_pnpy
+    assert (dep.n_place_flags, dep.n_condition_flags, dep.n_flags) == (6, 1, 7)
+    assert dep.n_states == 2**7 * 4 * 11 * 3 * 4
+    m0 = dep.plans["art"].net.initial
+    asked = {"visitorAsked": True}
+    assert dep.flags("art", m0, asked.get) == (0,) * 6 + (1,)
+    assert dep.flags("art", m0, {}.get) == (0,) * 7
+    # C_s and the return bounds ignore the condition bits: the net decides them
+    s = dep.state("death", m0, "describeTour", "LOW", conditions=asked.get)
+    s_no = dep.state("death", m0, "describeTour", "LOW")
+    assert dep.admissible(s) == dep.admissible(s_no) and dep.admissible(s)
+    assert dep.admissible_pairs() == 2 * load_deployment([str(MUSEUM)], condition_features=False).admissible_pairs()
+
+
+def test_rewarded_steps_follow_the_plan_unless_every_step_pays(museum_pnpy: Deployment, museum: Deployment) -> None:
+    assert museum_pnpy.paid == {"describeExhibit"}
+    assert load_deployment([str(MUSEUM)], reward_all_steps=True).paid == set(museum.actions)
+    assert museum_pnpy.learned_choices["art"] == {"firstExhibit", "afterExhibit", "afterMore"}
+
+
+def test_return_bounds_count_the_rewarded_steps_still_possible(museum_pnpy: Deployment) -> None:
+    dep = museum_pnpy
+    start = MdpState("death", (0,) * 7, "describeTour", "MEDIUM")
+    assert dep.return_bounds(start) == [6.0] * 6  # any first exhibit: all six still to describe
+    one = MdpState("art", (1, 1, 1, 1, 0, 0, 1), "describeExhibit", "HIGH")
+    names = [dep.actions[a] for a in dep.admissible(one)]
+    assert dict(zip(names, dep.return_bounds(one))) == {"gotoExhibit_5": 1.0, "describeMoreExhibit": 1.0, "endTour": 0.0}
 
 
 def test_museum_successors_equal_table_one(museum: Deployment) -> None:
@@ -67,6 +104,7 @@ def test_allowed_follows_the_marking(museum: Deployment) -> None:
     plan = museum.plans["art"]
     m0 = plan.net.initial
     assert [museum.actions[a] for a in museum.allowed("art", m0)] == ["doNothing", "describeTour"]
+    assert museum.return_bounds(museum.state("art", m0, "doNothing", None)) is not None
     assert museum.flags("art", m0) == (0,) * 6
 
 
@@ -78,7 +116,8 @@ def test_horizon_counts_the_longest_tour(museum: Deployment) -> None:
 def test_learn_space_command() -> None:
     res = run_cli("learn", "space", str(MUSEUM))
     assert res.code == 0, res.err
-    assert "= 33792 states" in res.out
+    assert "= 67584 states" in res.out  # the paper's 33,792 states x the visitorAsked bit
+    assert "condition features: visitorAsked" in res.out and "rewarded steps: describeExhibit" in res.out
     assert "8 describeExhibit      2*, 3*, 4*, 5*, 6*, 7*+, 9, 10" in res.out
 
 

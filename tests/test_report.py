@@ -107,8 +107,10 @@ def test_phase_table_by_hand(store):
     assert static.completion_rate == pytest.approx(1 / 4)
     # per-action means: E1 3.2/7, E2 0.3/1, E3 8.6/12, E5 1.2/3 (its last action had no samples)
     assert static.engagement_mean == pytest.approx(13.3 / 23)
+    assert static.ended_rate == pytest.approx(1 / 4)  # E3 ended after all five exhibits
     learning = table["learning"]
-    assert (learning.tours, learning.exhibits_mean, learning.completion_rate) == (2, 2.0, 0.5)
+    # E6 reached endTour after two of art's five exhibits: it ended, but did not complete the tour
+    assert (learning.tours, learning.exhibits_mean, learning.completion_rate, learning.ended_rate) == (2, 2.0, 0.0, 0.5)
     assert learning.engagement_mean == pytest.approx(8.4 / 13)
     verification = table["verification"]
     assert (verification.tours, verification.exhibits_mean, verification.completion_rate) == (1, 0.0, 0.0)
@@ -116,7 +118,8 @@ def test_phase_table_by_hand(store):
 
     change = relative_change(table)
     assert change["exhibits"] == pytest.approx(0.0)
-    assert change["completion"] == pytest.approx(100.0)
+    assert change["completion"] == pytest.approx(-100.0)
+    assert change["ended"] == pytest.approx(100.0)
     assert change["engagement"] == pytest.approx(100 * ((8.4 / 13) / (13.3 / 23) - 1))
     assert relative_change(table, "nope")["completion"] is None
 
@@ -179,7 +182,8 @@ def test_weekly_series_by_hand(store):
 def test_table_text(store):
     text = format_table(phase_table(store), exploration(store, 350))
     assert "static" in text and "learning" in text and "verification" in text
-    assert "+100.0%" in text  # completion, learning against static
+    assert "-100.0%" in text  # completion (every exhibit), learning against static
+    assert "ended" in text
     assert "35 of 350" in text and "10.0%" in text
 
 

@@ -16,6 +16,12 @@ from hypothesis import strategies as st
 
 from pnpy.learning import UCBVI
 
+
+def staged(*args, optimistic_init: bool = False, **kwargs) -> UCBVI:
+    """The paper's agent (one set of counts per stage, untried pairs at Q = 0 unless asked),
+    for the tests that pin the stage-dependent model."""
+    return UCBVI(*args, optimistic_init=optimistic_init, stage_counts=True, cap_q=False, **kwargs)
+
 # ---- small MDPs, written here -----------------------------------------------------------------------
 
 
@@ -197,17 +203,47 @@ def assert_regret_slows(values: np.ndarray, v_star: float) -> None:
 
 @pytest.mark.parametrize("name,mdp,horizon,episodes", CASES, ids=[c[0] for c in CASES])
 def test_optimistic_ucbvi_learns_the_optimal_return(name: str, mdp: MDP, horizon: int, episodes: int) -> None:
-    agent = UCBVI(mdp.n_states, mdp.n_actions, horizon, optimistic_init=True, seed=1)
+    agent = staged(mdp.n_states, mdp.n_actions, horizon, optimistic_init=True, seed=1)
     values = learn(agent, mdp, horizon, episodes, seed=2)
     v_star = mdp.optimal_value(horizon)
     assert_near_optimal(values, v_star)
     assert_regret_slows(values, v_star)
 
 
+def episodes_to_near_optimal(values: np.ndarray, v_star: float, window: int = 20) -> int:
+    """The first episode from which the policies of `window` episodes average 90% of V*."""
+    for i in range(len(values) - window + 1):
+        if values[i : i + window].mean() >= 0.9 * v_star:
+            return i
+    return len(values)
+
+
+@pytest.mark.parametrize("name,mdp,horizon,episodes", CASES, ids=[c[0] for c in CASES])
+def test_default_agent_learns_with_its_defaults_and_faster_than_stage_counts(
+    name: str, mdp: MDP, horizon: int, episodes: int
+) -> None:
+    """UCBVI(n_states, n_actions, horizon) learns on any finite MDP as it is: optimistic, and with
+    counts shared by the stages it needs fewer episodes than the stage-dependent model (these MDPs
+    are time-homogeneous, so a pair tried at one stage is known at all of them)."""
+    default = UCBVI(mdp.n_states, mdp.n_actions, horizon, seed=1)
+    assert default.optimistic_init and not default.stage_counts
+    v_star = mdp.optimal_value(horizon)
+    shared = learn(default, mdp, horizon, episodes, seed=2)
+    staged_values = learn(staged(mdp.n_states, mdp.n_actions, horizon, optimistic_init=True, seed=1), mdp, horizon, episodes, seed=2)
+    assert shared[0] < 0.5 * v_star  # the first policy knew nothing
+    assert_near_optimal(shared, v_star)
+    assert episodes_to_near_optimal(shared, v_star) < episodes_to_near_optimal(staged_values, v_star)
+
+
+def test_paper_configuration_is_the_stage_dependent_zero_init_agent() -> None:
+    paper = UCBVI.paper(5, 3, 4, sigma=7.0, seed=2)
+    assert (paper.optimistic_init, paper.stage_counts, paper.cap_q, paper.sigma) == (False, True, False, 7.0)
+
+
 def test_paper_default_stays_near_optimal_after_a_warm_start_that_covers_the_grid() -> None:
     """Q = 0 for unseen pairs, as in the paper: it explores among the warm-started pairs only."""
     mdp, horizon = grid(), 10
-    agent = UCBVI(mdp.n_states, mdp.n_actions, horizon, seed=1)
+    agent = staged(mdp.n_states, mdp.n_actions, horizon, seed=1)
     agent.warm_start(random_episodes(mdp, horizon, 300, seed=3))
     assert_near_optimal(learn(agent, mdp, horizon, 300, seed=2), mdp.optimal_value(horizon))
 
@@ -216,7 +252,7 @@ def test_paper_default_without_warm_start_commits_to_the_first_action_tried() ->
     """With Q = 0 for unseen pairs and a bonus > 0, the first action tried at (h, s) keeps the largest
     Q there for good: every (h, s) ever visited sees exactly one action."""
     mdp, horizon = riverswim(), 20
-    agent = UCBVI(mdp.n_states, mdp.n_actions, horizon, seed=4)
+    agent = staged(mdp.n_states, mdp.n_actions, horizon, seed=4)
     rng = np.random.default_rng(5)
     tried: dict[tuple[int, int], set[int]] = defaultdict(set)
     for _ in range(100):
@@ -235,7 +271,7 @@ def test_paper_default_without_warm_start_commits_to_the_first_action_tried() ->
 
 def test_greedy_policy_of_a_trained_agent_is_optimal_on_the_chain() -> None:
     mdp, horizon = chain(), 15
-    agent = UCBVI(mdp.n_states, mdp.n_actions, horizon, optimistic_init=True, seed=0)
+    agent = staged(mdp.n_states, mdp.n_actions, horizon, optimistic_init=True, seed=0)
     learn(agent, mdp, horizon, 300, seed=0)
     # Exact value of the greedy policy, evaluated on the true model.
     v = np.zeros(mdp.n_states)
@@ -257,14 +293,17 @@ def reference_q(
     optimistic: bool,
     allowed: Callable[[int], list[int]],
     bonus: bool = True,
+    shared: bool = False,
 ) -> dict[tuple[int, int, int], float]:
-    """Q_h(s, a) for every (h, s, a), computed literally over the whole S x A (API stages 0..H-1)."""
+    """Q_h(s, a) for every (h, s, a), computed literally over the whole S x A (API stages 0..H-1);
+    `shared`: one set of counts for all stages (the time-homogeneous model)."""
     counts: dict[tuple[int, int, int], Counter[int]] = defaultdict(Counter)
     rewards: dict[tuple[int, int, int], float] = defaultdict(float)
     terminal = {s_next for (_, _, _, _, s_next, term) in data if term}
-    for h, s, a, r, s_next, _ in data:
-        counts[(h, s, a)][s_next] += 1
-        rewards[(h, s, a)] += r
+    for h0, s, a, r, s_next, _ in data:
+        for h in (range(horizon) if shared else (h0,)):
+            counts[(h, s, a)][s_next] += 1
+            rewards[(h, s, a)] += r
     q: dict[tuple[int, int, int], float] = {}
     v_next = [0.0] * n_states
     for h in reversed(range(horizon)):
@@ -278,6 +317,8 @@ def reference_q(
                     n = sum(c.values())
                     b = min(math.sqrt(1 / n) + left / (sigma * n), left) if bonus else 0.0
                     q[(h, s, a)] = rewards[(h, s, a)] / n + b + sum(k / n * v_next[t] for t, k in c.items())
+                    if shared and bonus:  # the default agent caps Q at H - h (Azar et al.)
+                        q[(h, s, a)] = min(q[(h, s, a)], left)
                     candidates.append(q[(h, s, a)])
                 else:
                     q[(h, s, a)] = left if (optimistic and bonus) else 0.0
@@ -307,6 +348,7 @@ transition_lists = st.integers(1, 4).flatmap(
                 st.lists(st.integers(0, 25), max_size=4),
                 st.booleans(),
                 st.lists(st.sets(st.integers(0, n_a - 1), min_size=1), min_size=n_s, max_size=n_s),
+                st.booleans(),
             )
         )
     )
@@ -316,9 +358,9 @@ transition_lists = st.integers(1, 4).flatmap(
 @settings(max_examples=120, deadline=None)
 @given(transition_lists)
 def test_q_matches_the_reference_with_incremental_updates(case: tuple) -> None:
-    (n_s, n_a, hor), data, cuts, optimistic, allowed_sets = case
+    (n_s, n_a, hor), data, cuts, optimistic, allowed_sets, shared = case
     allowed = [sorted(x) for x in allowed_sets]
-    agent = UCBVI(n_s, n_a, hor, sigma=3.0, optimistic_init=optimistic, seed=0)
+    agent = UCBVI(n_s, n_a, hor, sigma=3.0, optimistic_init=optimistic, stage_counts=not shared, cap_q=not shared, seed=0)
     for s in range(n_s):
         agent.act(0, s, allowed[s])  # tells the agent C_s
     # end_episode at arbitrary cut points: the incremental update must equal a full recomputation.
@@ -328,8 +370,8 @@ def test_q_matches_the_reference_with_incremental_updates(case: tuple) -> None:
             agent.end_episode()
         agent.observe(*t)
     agent.end_episode()
-    ref = reference_q(n_s, n_a, hor, 3.0, data, optimistic, lambda s: allowed[s])
-    ref_greedy = reference_q(n_s, n_a, hor, 3.0, data, optimistic, lambda s: allowed[s], bonus=False)
+    ref = reference_q(n_s, n_a, hor, 3.0, data, optimistic, lambda s: allowed[s], shared=shared)
+    ref_greedy = reference_q(n_s, n_a, hor, 3.0, data, optimistic, lambda s: allowed[s], bonus=False, shared=shared)
     for h in range(hor):
         for s in range(n_s):
             got = agent.q_values(h, s)
@@ -356,7 +398,7 @@ def test_q_matches_the_reference_with_incremental_updates(case: tuple) -> None:
 def test_act_and_greedy_stay_in_allowed(
     n_s: int, n_a: int, hor: int, optimistic: bool, seed: int, queries: list[tuple[int, set[int]]]
 ) -> None:
-    agent = UCBVI(n_s, n_a, hor, optimistic_init=optimistic, seed=seed)
+    agent = staged(n_s, n_a, hor, optimistic_init=optimistic, seed=seed)
     rng = random.Random(seed)
     for i, (s, allowed) in enumerate(queries):
         s %= n_s
@@ -376,7 +418,7 @@ def test_act_and_greedy_stay_in_allowed(
 def test_bonus_and_value_cap_follow_algorithm_2() -> None:
     """One pair at the last stage, seen n times: Q = r + min(sqrt(1/n) + 1/(sigma n), 1)."""
     for n, sigma in [(1, 0.5), (1, 20.0), (4, 20.0), (100, 2.0)]:
-        agent = UCBVI(2, 1, 3, sigma=sigma)
+        agent = staged(2, 1, 3, sigma=sigma)
         for _ in range(n):
             agent.observe(2, 0, 0, 0.3, 1)
         agent.end_episode()
@@ -385,7 +427,7 @@ def test_bonus_and_value_cap_follow_algorithm_2() -> None:
 
 def test_unseen_pairs_are_worth_zero_by_default_so_tried_actions_are_kept() -> None:
     horizon = 4
-    agent = UCBVI(3, 3, horizon, seed=0)
+    agent = staged(3, 3, horizon, seed=0)
     agent.observe(0, 0, 2, 0.0, 1)
     agent.end_episode()
     q = agent.q_values(0, 0)
@@ -398,7 +440,7 @@ def test_unseen_pairs_are_worth_zero_by_default_so_tried_actions_are_kept() -> N
 
 def test_optimistic_init_values_unseen_pairs_at_h_minus_h_and_tries_them() -> None:
     horizon = 5
-    agent = UCBVI(3, 2, horizon, optimistic_init=True, seed=0)
+    agent = staged(3, 2, horizon, optimistic_init=True, seed=0)
     for h in range(horizon):
         assert agent.q_values(h, 0) == {0: horizon - h, 1: horizon - h}
     # Action 0 well explored at stage 0; it leads to a state never acted in (worth H-1 there).
@@ -410,7 +452,7 @@ def test_optimistic_init_values_unseen_pairs_at_h_minus_h_and_tries_them() -> No
     assert q[0] == pytest.approx(0.5 + math.sqrt(1 / 400) + horizon / (20 * 400) + (horizon - 1))
     assert agent.act(0, 0, [0, 1]) == 1
     # The same data without optimism keeps the tried action.
-    plain = UCBVI(3, 2, horizon, seed=0)
+    plain = staged(3, 2, horizon, seed=0)
     for _ in range(400):
         plain.observe(0, 0, 0, 0.5, 1)
     plain.end_episode()
@@ -420,7 +462,7 @@ def test_optimistic_init_values_unseen_pairs_at_h_minus_h_and_tries_them() -> No
 def test_optimistic_value_uses_the_allowed_set() -> None:
     """With C_s = {0} fully tried, V_h(s) is the learned value, not H-h for the unallowed action."""
     horizon = 3
-    agent = UCBVI(3, 2, horizon, optimistic_init=True)
+    agent = staged(3, 2, horizon, optimistic_init=True)
     agent.act(1, 1, [0])
     for _ in range(50):
         agent.observe(0, 0, 0, 0.0, 1)
@@ -436,18 +478,18 @@ def test_optimistic_value_uses_the_allowed_set() -> None:
 def test_terminal_states_are_worth_zero_even_when_optimistic() -> None:
     horizon = 6
     data = [(0, 0, 0, 0.4, 1)] * 3
-    ends = UCBVI(2, 1, horizon, optimistic_init=True)
+    ends = staged(2, 1, horizon, optimistic_init=True)
     ends.warm_start([(*t, True) for t in data])
-    goes_on = UCBVI(2, 1, horizon, optimistic_init=True)
+    goes_on = staged(2, 1, horizon, optimistic_init=True)
     goes_on.warm_start(data)
-    plain = UCBVI(2, 1, horizon)
+    plain = staged(2, 1, horizon)
     plain.warm_start(data)
     assert ends.q_values(0, 0)[0] == pytest.approx(plain.q_values(0, 0)[0])
     assert goes_on.q_values(0, 0)[0] == pytest.approx(plain.q_values(0, 0)[0] + horizon - 1)
 
 
 def test_policy_only_changes_at_end_episode() -> None:
-    agent = UCBVI(2, 2, 2, seed=0)
+    agent = staged(2, 2, 2, seed=0)
     agent.observe(0, 0, 1, 1.0, 1)
     assert agent.q_values(0, 0) == {0: 0.0, 1: 0.0}
     agent.end_episode()
@@ -455,8 +497,8 @@ def test_policy_only_changes_at_end_episode() -> None:
 
 
 def test_custom_reward_replaces_the_observed_mean() -> None:
-    known = UCBVI(2, 2, 3, reward=lambda h, s, a: 0.25)
-    observed = UCBVI(2, 2, 3)
+    known = staged(2, 2, 3, reward=lambda h, s, a: 0.25)
+    observed = staged(2, 2, 3)
     for h in range(3):
         known.observe(h, 0, 1, 1.0, 0)
         observed.observe(h, 0, 1, 0.25, 0)
@@ -472,9 +514,9 @@ def test_custom_reward_replaces_the_observed_mean() -> None:
 def test_warm_start_equals_observing_the_same_transitions() -> None:
     mdp, horizon = grid(), 10
     data = random_episodes(mdp, horizon, 50, seed=4)
-    warm = UCBVI(mdp.n_states, mdp.n_actions, horizon, optimistic_init=True, seed=5)
+    warm = staged(mdp.n_states, mdp.n_actions, horizon, optimistic_init=True, seed=5)
     warm.warm_start(data)
-    stepwise = UCBVI(mdp.n_states, mdp.n_actions, horizon, optimistic_init=True, seed=5)
+    stepwise = staged(mdp.n_states, mdp.n_actions, horizon, optimistic_init=True, seed=5)
     for i, t in enumerate(data):
         stepwise.observe(*t)
         if t[0] == horizon - 1 and i % 3 == 0:
@@ -494,7 +536,7 @@ def test_same_seed_same_behaviour() -> None:
     mdp, horizon = riverswim(), 20
 
     def trace(seed: int) -> list[int]:
-        agent = UCBVI(mdp.n_states, mdp.n_actions, horizon, seed=seed)
+        agent = staged(mdp.n_states, mdp.n_actions, horizon, seed=seed)
         rng = np.random.default_rng(0)
         actions = []
         for _ in range(30):
@@ -513,14 +555,14 @@ def test_same_seed_same_behaviour() -> None:
 
 
 def test_greedy_breaks_ties_by_lowest_id_without_touching_the_rng() -> None:
-    a = UCBVI(2, 4, 2, seed=3)
-    b = UCBVI(2, 4, 2, seed=3)
+    a = staged(2, 4, 2, seed=3)
+    b = staged(2, 4, 2, seed=3)
     assert a.greedy(0, 0, [3, 2, 1]) == 1
     assert [a.act(0, 1, [0, 1, 2, 3]) for _ in range(20)] == [b.act(0, 1, [0, 1, 2, 3]) for _ in range(20)]
 
 
 def test_museum_size_space_costs_nothing_until_visited() -> None:
-    agent = UCBVI(64 * 4 * 11 * 3 * 4, 11, 15)
+    agent = staged(64 * 4 * 11 * 3 * 4, 11, 15)
     agent.end_episode()
     assert agent.act(14, 33_791, [10]) == 10
     agent.observe(14, 33_791, 10, 1.0, 0)
@@ -552,7 +594,7 @@ def test_museum_size_space_costs_nothing_until_visited() -> None:
     ],
 )
 def test_bad_arguments_raise_clear_value_errors(call: Callable[[UCBVI], object], match: str) -> None:
-    agent = UCBVI(4, 2, 3)
+    agent = staged(4, 2, 3)
     with pytest.raises(ValueError, match=match):
         call(agent)
     assert agent.n_observations == 0
@@ -574,6 +616,6 @@ def test_bad_constructor_arguments(kwargs: dict, match: str) -> None:
 
 
 def test_custom_reward_outside_unit_interval_is_rejected() -> None:
-    agent = UCBVI(2, 1, 1, reward=lambda h, s, a: 2.0)
+    agent = staged(2, 1, 1, reward=lambda h, s, a: 2.0)
     with pytest.raises(ValueError, match=r"custom reward\(0, 0, 0\)"):
         agent.observe(0, 0, 0, 0.5, 1)

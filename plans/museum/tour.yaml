@@ -32,8 +32,14 @@ learning:
   # A: Table I's action ids 0..10, the same for every tour.
   actions: [doNothing, describeTour, gotoExhibit_1, gotoExhibit_2, gotoExhibit_3, gotoExhibit_4,
             gotoExhibit_5, gotoExhibit_6, describeExhibit, describeMoreExhibit, endTour]
-  features: [gotoExhibit_*]        # v_1..v_6: which exhibits were visited
+  features: [gotoExhibit_*, visitorAsked]   # v_1..v_6: which exhibits were visited; and whether
+                                   # the visitor asked for more (what the static rule reads)
   initial: doNothing               # the robot idles until a visitor comes
+  choices: [firstExhibit, afterExhibit, afterMore]   # what the robot learns: the order and when
+                                   # to say more; a tour starts at the visitor's request (`start`
+                                   # keeps its default), the robot never idles in front of them
+  reward: [describeExhibit]        # the museum's reward: the engagement while an exhibit is shown
+                                   # (docs/museum.md, "The museum's reward"); other steps pay 0
 
 define:
   nextExhibit:                     # "an exhibit not shown yet": one option per exhibit

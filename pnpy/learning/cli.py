@@ -58,7 +58,13 @@ def cmd_space(args: argparse.Namespace) -> int:
         f"state space: {len(dep.plan_names)} plans x 2^{dep.n_flags} flags x {dep.n_actions} previous actions"
         f" x {len(LEVELS)} levels x {len(dep.terminals)} terminal values = {dep.n_states} states"
     )
-    print(f"reachable decision states: {len(reachable) * len(LEVELS)} ({len(reachable)} x {len(LEVELS)} levels)")
+    per = len(LEVELS) * 2**dep.n_condition_flags
+    conds = f" x 2^{dep.n_condition_flags} condition values" if dep.n_condition_flags else ""
+    print(f"reachable decision states: {len(reachable) * per} ({len(reachable)} x {len(LEVELS)} levels{conds})")
+    if dep.n_condition_flags:
+        print(f"condition features: {', '.join(dict.fromkeys(c for cs in dep.conditions.values() for c in cs))}")
+    paid = "every step" if dep.paid == frozenset(dep.actions) else ", ".join(a for a in dep.actions if a in dep.paid)
+    print(f"rewarded steps: {paid}")
     print(f"admissible state-action pairs: {pairs}")
     print(f"horizon H: {dep.horizon}")
     print()

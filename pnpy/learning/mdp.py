@@ -4,7 +4,9 @@ A deployment is a set of plans sharing a vocabulary of learnable actions (the mu
 tours, eleven actions). A state is the paper's s = <v_1..v_F, n, a_p, e, t>:
 
 - `flags`: the marking restricted to the places the plan declares as state features (for the
-  museum: whether each exhibit was visited), padded to the longest list over the plans;
+  museum: whether each exhibit was visited), padded to the longest list over the plans, then
+  the values of the conditions the plan declares as features (the museum: whether the visitor
+  asked for more), padded likewise;
 - `plan`: the plan's name (the tour);
 - `previous`: the learnable action executed last;
 - `level`: the engagement level recorded for it (LOW, MEDIUM, HIGH);
@@ -17,13 +19,16 @@ space is never materialised.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Iterable, Sequence
+from typing import Callable, Iterable, Sequence
 
-from pnpy.learning.space import ActionGraph, action_graph, horizon, successor_table
+from pnpy.learning.space import ActionGraph, action_graph, horizon, return_bounds, successor_table
 from pnpy.plan import Plan
 
 LEVELS = ("LOW", "MEDIUM", "HIGH")
 NO_TERMINAL = "none"
+
+ConditionValue = Callable[[str], "bool | None"]
+"""How a state reads a condition: the executor's `conditions.value` (None: unknown, read as 0)."""
 
 
 @dataclass(frozen=True)
@@ -42,7 +47,7 @@ class MdpState:
 
 def learnable_actions(plan: Plan) -> list[str]:
     """A of one plan: its declared learning actions, else its choice points' options."""
-    declared = plan.meta.get("learning", {}).get("actions") if isinstance(plan.meta.get("learning"), dict) else None
+    declared = _learning_meta(plan).get("actions")
     if declared:
         return [str(a) for a in declared]
     out: list[str] = []
@@ -53,14 +58,37 @@ def learnable_actions(plan: Plan) -> list[str]:
     return out
 
 
+def _learning_meta(plan: Plan) -> dict:
+    learning = plan.meta.get("learning")
+    return learning if isinstance(learning, dict) else {}
+
+
+def feature_conditions(plan: Plan) -> list[str]:
+    """The conditions a plan's `learning: features:` names: state bits read when a step ends."""
+    return [str(c) for c in _learning_meta(plan).get("feature_conditions", ())]
+
+
+def paid_actions(plan: Plan) -> list[str] | None:
+    """The learnable actions whose measured engagement is a step's reward (`learning: reward:`);
+    None when the plan does not say (every step pays, as the paper)."""
+    paid = _learning_meta(plan).get("reward")
+    return None if paid is None else [str(a) for a in paid]
+
+
+def learned_choices(plan: Plan) -> frozenset[str] | None:
+    """The choice points a plan's `learning: choices:` gives the learner; None: all of them."""
+    owned = _learning_meta(plan).get("choices")
+    return None if owned is None else frozenset(str(c) for c in owned)
+
+
 def feature_places(plan: Plan) -> list[int]:
     """Indices of the places whose marking is a state feature, in declared order.
 
     Declared as `plan.meta["state"]["places"]` (ids or labels); by default the "done" places
     of at-most-once options, in option order (for a tour: one visited flag per exhibit).
     """
-    learning = plan.meta.get("learning") if isinstance(plan.meta.get("learning"), dict) else {}
-    if learning.get("features"):
+    learning = _learning_meta(plan)
+    if "features" in learning:
         return [plan.place_named(str(n)).index for n in learning["features"]]
     state = plan.meta.get("state") if isinstance(plan.meta.get("state"), dict) else {}
     names = state.get("places") if state else None
@@ -93,7 +121,12 @@ class Deployment:
         horizon_override: int | None = None,
         initial_previous: str | None = None,
         initial_level: str = "MEDIUM",
+        condition_features: bool = True,
+        reward_all_steps: bool = False,
     ) -> None:
+        """`condition_features=False` leaves the plans' condition features out of the state and
+        `reward_all_steps=True` pays every step's engagement, whatever `learning: reward:` says
+        (both: the paper's configuration)."""
         if not plans:
             raise ValueError("a deployment needs at least one plan")
         names = [p.name for p in plans]
@@ -111,19 +144,30 @@ class Deployment:
         self.actions: list[str] = list(actions)
         self.action_id = {a: i for i, a in enumerate(self.actions)}
         self.features = {p.name: feature_places(p) for p in plans}
-        self.n_flags = max(len(f) for f in self.features.values())
+        self.n_place_flags = max(len(f) for f in self.features.values())
+        self.conditions = {p.name: feature_conditions(p) if condition_features else [] for p in plans}
+        self.n_condition_flags = max(len(c) for c in self.conditions.values())
+        self.n_flags = self.n_place_flags + self.n_condition_flags
+        declared_paid = [a for p in plans for a in (paid_actions(p) or ())]
+        any_declared = any(paid_actions(p) is not None for p in plans)
+        self.paid: frozenset[str] = (
+            frozenset(self.actions) if reward_all_steps or not any_declared else frozenset(declared_paid)
+        )
+        """The learnable actions whose step's engagement is the reward; the others pay 0."""
         outcomes: list[str] = []
         for p in plans:
             outcomes.extend(o for o in plan_outcomes(p) if o not in outcomes)
         self.terminals: list[str] = [NO_TERMINAL, *outcomes]
+        self.learned_choices = {p.name: learned_choices(p) for p in plans}
+        """Per plan: the choice points the learner decides (None: all); others follow the defaults."""
         self.graphs: dict[str, ActionGraph] = {p.name: action_graph(p, tuple(self.actions)) for p in plans}
-        declared_h = [p.meta.get("learning", {}).get("horizon") for p in plans if isinstance(p.meta.get("learning"), dict)]
-        declared_h = [h for h in declared_h if h]
+        declared_h = [h for h in (_learning_meta(p).get("horizon") for p in plans) if h]
         self.horizon = horizon_override or (max(declared_h) if declared_h else max(horizon(g) for g in self.graphs.values()))
-        declared_init = [p.meta.get("learning", {}).get("initial") for p in plans if isinstance(p.meta.get("learning"), dict)]
+        declared_init = [_learning_meta(p).get("initial") for p in plans]
         self.initial_previous = initial_previous or next((i for i in declared_init if i), None) or self.actions[0]
         self.initial_level = initial_level
         self._decision_cache: dict[tuple[str, tuple[int, ...], str], frozenset[str]] | None = None
+        self._bound_cache: dict[tuple[str, tuple[int, ...], str], dict[str, float]] | None = None
         self._radix = (len(self.plan_names), 2**self.n_flags, len(self.actions), len(LEVELS), len(self.terminals))
 
     # -- encoding -------------------------------------------------------------------------
@@ -167,14 +211,34 @@ class Deployment:
 
     # -- reading the plan -----------------------------------------------------------------
 
-    def flags(self, plan: str, marking: Sequence[int]) -> tuple[int, ...]:
-        """The state-feature bits of a marking, padded to the deployment's width."""
+    def flags(self, plan: str, marking: Sequence[int], conditions: ConditionValue | None = None) -> tuple[int, ...]:
+        """The state-feature bits: the marking's feature places, then the feature conditions
+        (read with `conditions`; unknown or no reader: 0), each part padded to its width."""
         places = self.features[plan]
         bits = [1 if marking[p] > 0 else 0 for p in places]
+        bits += [0] * (self.n_place_flags - len(bits))
+        atoms = self.conditions[plan]
+        bits += [1 if conditions is not None and conditions(a) else 0 for a in atoms]
         return tuple(bits + [0] * (self.n_flags - len(bits)))
 
-    def state(self, plan: str, marking: Sequence[int], previous: str, level: str | None, terminal: str = NO_TERMINAL) -> MdpState:
-        return MdpState(plan, self.flags(plan, marking), previous, level or self.initial_level, terminal)
+    def place_flags(self, s: MdpState) -> tuple[int, ...]:
+        """The part of a state's flags that comes from the marking (what C_s depends on)."""
+        return s.flags[: self.n_place_flags]
+
+    def state(
+        self,
+        plan: str,
+        marking: Sequence[int],
+        previous: str,
+        level: str | None,
+        terminal: str = NO_TERMINAL,
+        conditions: ConditionValue | None = None,
+    ) -> MdpState:
+        return MdpState(plan, self.flags(plan, marking, conditions), previous, level or self.initial_level, terminal)
+
+    def reward_counts(self, action: str) -> bool:
+        """Whether a step of `action` is rewarded with its engagement (else its reward is 0)."""
+        return action in self.paid
 
     def allowed(self, plan: str, marking: Sequence[int]) -> list[int]:
         """C_s: the learnable actions the net lets start next from this marking."""
@@ -184,15 +248,17 @@ class Deployment:
         return successor_table(list(self.graphs.values()))
 
     def decision_states(self) -> dict[tuple[str, tuple[int, ...], str], frozenset[str]]:
-        """(plan, flags, previous action) of every decision state the nets can reach, with
-        its admissible actions; each stands for |LEVELS| states (any level can be seen)."""
+        """(plan, place flags, previous action) of every decision state the nets can reach, with
+        its admissible actions; each stands for |LEVELS| x 2^(condition flags) states (any level
+        and any value of the feature conditions can be seen)."""
         out: dict[tuple[str, tuple[int, ...], str], frozenset[str]] = {}
+        n = self.n_place_flags
         for name, g in self.graphs.items():
-            key = (name, self.flags(name, g.reach.markings[0]), self.initial_previous)
+            key = (name, self.flags(name, g.reach.markings[0])[:n], self.initial_previous)
             out[key] = out.get(key, frozenset()) | g.next_actions[0]
             for j, acts in g.entered_by.items():
                 for a in acts:
-                    key = (name, self.flags(name, g.reach.markings[j]), a)
+                    key = (name, self.flags(name, g.reach.markings[j])[:n], a)
                     out[key] = out.get(key, frozenset()) | g.next_actions[j]
         return out
 
@@ -202,12 +268,42 @@ class Deployment:
         if self._decision_cache is None:
             self._decision_cache = self.decision_states()
         cache = self._decision_cache
-        acts = cache.get((s.plan, s.flags, s.previous))
+        acts = cache.get((s.plan, self.place_flags(s), s.previous))
         return sorted(self.action_id[a] for a in acts) if acts else None
+
+    def return_bounds(self, s: MdpState) -> list[float] | None:
+        """For each action of `admissible(s)`, in that order: the most rewarded steps the nets
+        still allow after choosing it (its own included; inf inside a rewarded loop), the
+        upper bound of its return that UCBVI's optimism uses. None where `admissible` is None."""
+        if self._bound_cache is None:
+            self._bound_cache = self._decision_bounds()
+        per_action = self._bound_cache.get((s.plan, self.place_flags(s), s.previous))
+        if per_action is None:
+            return None
+        return [per_action[a] for a in sorted(per_action, key=self.action_id.__getitem__)]
+
+    def _decision_bounds(self) -> dict[tuple[str, tuple[int, ...], str], dict[str, float]]:
+        """`return_bounds` of every decision state, by the keys of `decision_states`."""
+        out: dict[tuple[str, tuple[int, ...], str], dict[str, float]] = {}
+        n = self.n_place_flags
+
+        def merge(key: tuple[str, tuple[int, ...], str], values: dict[str, float]) -> None:
+            row = out.setdefault(key, {})
+            for a, v in values.items():
+                row[a] = max(row.get(a, 0.0), v)
+
+        for name, g in self.graphs.items():
+            bounds = return_bounds(g, self.paid)
+            merge((name, self.flags(name, g.reach.markings[0])[:n], self.initial_previous), bounds[0])
+            for j, acts in g.entered_by.items():
+                for a in acts:
+                    merge((name, self.flags(name, g.reach.markings[j])[:n], a), bounds[j])
+        return out
 
     def admissible_pairs(self) -> int:
         """How many (state, action) pairs the nets admit over all reachable decision states."""
-        return sum(len(c) for c in self.decision_states().values()) * len(LEVELS)
+        per_state = len(LEVELS) * 2**self.n_condition_flags
+        return sum(len(c) for c in self.decision_states().values()) * per_state
 
 
 def load_deployment(paths: Iterable[str], **kwargs) -> Deployment:

@@ -19,13 +19,13 @@ step says which policy chose it.
 from __future__ import annotations
 
 import random
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, Callable, Protocol
 
 from pnpy.executor import ActionEvent, Choice, Executor, PlanEnded
 from pnpy.learning.mdp import NO_TERMINAL, Deployment, MdpState
 from pnpy.learning.ucbvi import UCBVI
-from pnpy.settings import POLICIES
+from pnpy.settings import POLICIES, LearnerConfig
 
 __all__ = ["POLICIES", "LearningSession", "MonitorRecords", "state_from_key", "static_default"]
 
@@ -88,18 +88,36 @@ class LearningSession:
         seed: int = 0,
         reward: str = "bin",
         store=None,
-        sigma: float = 20.0,
-        optimistic_init: bool = False,
+        sigma: float | None = None,
+        optimistic_init: bool | None = None,
         engagement: EngagementRecords | None = None,
         default_of: Callable[[Choice], int | None] | None = None,
+        learner: LearnerConfig | None = None,
     ) -> None:
+        """`learner` configures the agent (default: `LearnerConfig()`); `sigma` and
+        `optimistic_init`, when given, override its fields. Build the deployment with the same
+        configuration's `deployment_options()`."""
         if policy not in POLICIES:
             raise ValueError(f"unknown policy {policy!r}; choose one of {', '.join(POLICIES)}")
         if reward not in ("bin", "mean"):
             raise ValueError("reward must be 'bin' (U(bin) of the level, as the paper) or 'mean' (observed)")
         self.deployment = deployment
+        cfg = learner or LearnerConfig()
+        if sigma is not None:
+            cfg = replace(cfg, sigma=float(sigma))
+        if optimistic_init is not None:
+            cfg = replace(cfg, optimistic=bool(optimistic_init))
+        self.learner = cfg
         self.agent = agent or UCBVI(
-            deployment.n_states, deployment.n_actions, deployment.horizon, sigma=sigma, seed=seed, optimistic_init=optimistic_init
+            deployment.n_states,
+            deployment.n_actions,
+            deployment.horizon,
+            sigma=cfg.sigma,
+            seed=seed,
+            optimistic_init=cfg.optimistic,
+            stage_counts=cfg.stage_counts,
+            cap_q=cfg.cap_q,
+            bonus=cfg.bonus,
         )
         self.policy_name = policy
         self.reward_mode = reward
@@ -171,7 +189,21 @@ class LearningSession:
             return self.rng.choice(allowed)
         if name == "greedy":
             return self.agent.greedy(h, s, allowed)
+        if name == "cautious":
+            return self.agent.greedy(h, s, allowed, pessimistic=True)
         return self.agent.act(h, s, allowed)
+
+    def tell_agent(self, state: MdpState) -> None:
+        """Give the agent what the nets say of a state: C_s, and (`LearnerConfig.net_bounds`)
+        each option's return bound, so optimism is not spent on options that cannot pay."""
+        dep = self.deployment
+        if state.terminal != NO_TERMINAL:
+            return
+        allowed = dep.admissible(state)
+        if not allowed:
+            return
+        bounds = dep.return_bounds(state) if self.learner.net_bounds else None
+        self.agent.set_allowed(dep.encode(state), allowed, bounds)
 
     def warm_start_from_store(self, store=None) -> int:
         """Initialise the agent's counts from every step in the store; returns the count."""
@@ -188,9 +220,8 @@ class LearningSession:
                 continue  # a step of another deployment's vocabulary
             if tr.h >= dep.horizon:
                 continue
-            allowed = dep.admissible(state_from_key(tr.state))
-            if allowed:
-                self.agent.set_allowed(s, allowed)
+            self.tell_agent(state_from_key(tr.state))
+            self.tell_agent(s2_state)
             rows.append((tr.h, s, a, tr.reward, s2, s2_state.terminal != NO_TERMINAL))
         self.agent.warm_start(rows)
         return len(rows)
@@ -227,6 +258,24 @@ def static_default(choice: Choice) -> int | None:
     return None
 
 
+def _learner_decides(deployment: Deployment, choice: Choice) -> bool:
+    """Whether the conflict belongs to a choice point the learner owns (`learning: choices:`)."""
+    owned = deployment.learned_choices.get(choice.executor.plan.name)
+    if owned is None:
+        return True
+    cp = choice_point_of(choice)
+    return cp is None or cp.name in owned
+
+
+def choice_point_of(choice: Choice):
+    """The plan's choice point whose options the conflict's candidates are (None: no such point)."""
+    cands = set(choice.candidates)
+    for cp in choice.executor.plan.choice_points:
+        if any(t in cands for ts in cp.options.values() for t in ts):
+            return cp
+    return None
+
+
 _GUARDS: dict[str, object] = {}
 
 
@@ -252,12 +301,14 @@ class _Episode:
         self.owns = owns
         self.finished = False
         dep = session.deployment
-        self.state = dep.state(self.plan, executor.marking, dep.initial_previous, dep.initial_level)
+        self.state = dep.state(
+            self.plan, executor.marking, dep.initial_previous, dep.initial_level, conditions=executor.conditions.value
+        )
         self.h = 0
         self.steps: list[Step] = []
         self.open: Step | None = None
         self.running: tuple[int, str] | None = None  # (place, action) of the step's action
-        self.pending_end: tuple[tuple[int, ...], int, str] | None = None
+        self.pending_end: tuple[tuple[int, ...], int, str] | None = None  # (flags, place, action)
         self.last_level = dep.initial_level
         self.clock: Callable[[], float] = lambda: 0.0
 
@@ -277,8 +328,13 @@ class _Episode:
     def action_ended(self, place: int, action: str) -> None:
         if self.running != (place, action) or self.open is None:
             return
-        self.pending_end = (tuple(self.executor.marking), place, action)
+        self.pending_end = (self._flags_now(), place, action)
         self.running = None
+
+    def _flags_now(self) -> tuple[int, ...]:
+        """The state's feature bits now: the marking's feature places and the feature conditions."""
+        ex = self.executor
+        return self.session.deployment.flags(self.plan, ex.marking, ex.conditions.value)
 
     def _resolve_next(self, terminal: str) -> None:
         """Fill in the open step's next state and reward (the monitor has closed its record)."""
@@ -292,9 +348,9 @@ class _Episode:
                 step.next_state = MdpState(prev.plan, prev.flags, prev.previous, prev.level, terminal)
             return
         if self.pending_end is not None:
-            marking, place, action = self.pending_end
+            flags, place, action = self.pending_end
         else:
-            marking, place, action = tuple(self.executor.marking), -1, step.action
+            flags, place, action = self._flags_now(), -1, step.action
         mean, level = None, None
         if self.session.engagement is not None:
             rec = self.session.engagement.record_for(place, action)
@@ -302,8 +358,9 @@ class _Episode:
                 mean, level = rec
         level = level or self.last_level  # no samples: the visitor's level is taken as unchanged
         self.last_level = level
-        step.next_state = dep.state(self.plan, marking, action, level, terminal)
-        step.reward = self.session.reward(level, mean)
+        step.next_state = MdpState(self.plan, flags, action, level, terminal)
+        # Only the steps the plans pay for (`learning: reward:`) earn their engagement.
+        step.reward = self.session.reward(level, mean) if dep.reward_counts(action) else 0.0
 
     def _flush(self, terminal: str = NO_TERMINAL) -> None:
         step = self.open
@@ -316,9 +373,8 @@ class _Episode:
         dep = session.deployment
         assert step.next_state is not None
         if step.h < dep.horizon and session.learn:
-            allowed = dep.admissible(step.state)
-            if allowed:
-                session.agent.set_allowed(dep.encode(step.state), allowed)
+            session.tell_agent(step.state)
+            session.tell_agent(step.next_state)
             session.agent.observe(
                 step.h,
                 dep.encode(step.state),
@@ -403,12 +459,14 @@ class _SessionPolicy:
             if a is None:
                 return session.static.choose(choice)
             action_of[t] = a
-        if session.policy_name == "static" or ep is None:
+        if session.policy_name == "static" or ep is None or not _learner_decides(dep, choice):
             return session.static.choose(choice)
         if ep.open is not None:
             ep._resolve_next(NO_TERMINAL)
         state = ep.open.next_state if ep.open is not None and ep.open.next_state is not None else ep.state
         allowed = sorted({dep.action_id[a] for a in action_of.values()})
+        if session.learn:
+            session.tell_agent(state)  # C_s and the bounds before the first choice in a new state
         a = session.pick(ep.h, dep.encode(state), allowed)
         for t in choice.candidates:
             if dep.action_id[action_of[t]] == a:

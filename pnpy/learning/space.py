@@ -11,6 +11,7 @@ hand-written table.
 
 from __future__ import annotations
 
+import math
 from collections import defaultdict
 from dataclasses import dataclass, field
 
@@ -152,6 +153,61 @@ def horizon(graph: ActionGraph) -> int:
         out = edges.get(c, {})
         best[c] = inner[c] + max((w + best[d] for d, w in out.items()), default=0)
     return best[comp[0]] if n else 0
+
+
+def return_bounds(graph: ActionGraph, paid: set[str] | frozenset[str]) -> list[dict[str, float]]:
+    """Per reachable marking m and action a of next(m): the most rewarded starts (actions in
+    `paid`) a run can still make when a is the next learnable action, a's own start included.
+
+    With rewards in [0, 1] paid only at those starts, this bounds the return of choosing a in
+    m; it is infinite where a cycle of the reachability graph holds a rewarded start (nothing
+    is bounded there but the horizon). Computed on the graph with its strongly connected
+    components collapsed, then propagated backwards along the edges that start no learnable
+    action, like `next`.
+    """
+    reach = graph.reach
+    n = len(reach.markings)
+    succ = [reach.successors(i) for i in range(n)]
+    comp = _scc([[j for _, j in s] for s in succ])
+    n_c = max(comp) + 1 if comp else 0
+    inner = [0.0] * n_c
+    edges: dict[int, dict[int, float]] = defaultdict(dict)
+    for i in range(n):
+        for t, j in succ[i]:
+            w = 1.0 if graph.start_of.get(t) in paid else 0.0
+            ci, cj = comp[i], comp[j]
+            if ci == cj:
+                inner[ci] = max(inner[ci], math.inf if w else 0.0)
+            else:
+                edges[ci][cj] = max(edges[ci].get(cj, 0.0), w)
+    most = [0.0] * n_c  # the most rewarded starts from anywhere in the component
+    for c in range(n_c):  # Tarjan numbers successors first
+        most[c] = inner[c] + max((w + most[d] for d, w in edges.get(c, {}).items()), default=0.0)
+    bound: list[dict[str, float]] = [{} for _ in range(n)]
+    preds: list[list[int]] = [[] for _ in range(n)]
+    work: list[int] = []
+    for i in range(n):
+        for t, j in succ[i]:
+            a = graph.start_of.get(t)
+            if a is None:
+                preds[j].append(i)
+                continue
+            value = (1.0 if a in paid else 0.0) + most[comp[j]]
+            if value > bound[i].get(a, -1.0):
+                bound[i][a] = value
+        if bound[i]:
+            work.append(i)
+    while work:
+        j = work.pop()
+        for i in preds[j]:
+            changed = False
+            for a, value in bound[j].items():
+                if value > bound[i].get(a, -1.0):
+                    bound[i][a] = value
+                    changed = True
+            if changed:
+                work.append(i)
+    return bound
 
 
 def _scc(adj: list[list[int]]) -> list[int]:

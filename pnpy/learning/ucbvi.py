@@ -1,9 +1,15 @@
-"""Plan-independent tabular UCBVI (Algorithms 1 and 2 of the paper) on a sparse, stage-dependent model.
+"""Plan-independent tabular UCBVI (Algorithms 1 and 2 of the paper) on a sparse model.
 
 The agent knows nothing of Petri nets: states and actions are integer ids, and the caller passes the
-allowed set C_s at every decision. Only visited (h, s, a) triples are stored; a pair never tried has a
-closed-form Q (0 by default, as in the paper, or H-h with ``optimistic_init``), so backward induction
-runs over the visited pairs only, vectorised per stage with numpy.
+allowed set C_s at every decision. Only visited (s, a) pairs are stored; a pair never tried has a
+closed-form Q (H-h by default: optimism in the face of uncertainty, as Azar et al.; 0 with
+``optimistic_init=False``, as the paper's sparse update), so backward induction runs over the visited
+pairs only, vectorised per stage with numpy.
+
+By default the model is time-homogeneous, as Azar et al.'s UCBVI assumes: one set of counts
+N(s, a, s') shared by every stage h (the state carries what matters), so a pair tried at one stage is
+known at all of them. ``stage_counts=True`` keeps one set of counts per stage, as the paper's
+implementation (N_h(s, a, s')).
 
 Stage convention: the API counts stages h = 0..H-1 (the paper counts 1..H). ``H - h`` is the number of
 steps left including the current one, i.e. the largest return reachable from stage h with rewards in
@@ -21,6 +27,10 @@ from typing import Any, Union
 import numpy as np
 
 RewardFn = Callable[[int, int, int], float]
+BONUSES = ("bernstein", "hoeffding")
+"""The exploration bonus: the paper's Hoeffding-style sqrt(1/N) + (H-h)/(sigma N), or an empirical
+Bernstein one, sqrt(2 (Var r + Var V') / N) + (H-h)/(sigma N), that scales with how much the
+pair's returns actually vary (Azar et al.'s UCBVI-BF idea)."""
 Transition = Sequence[Any]
 
 
@@ -46,8 +56,8 @@ class _GrowArray:
         return self.data[: self.size]
 
 
-class _Stage:
-    """The counts of one stage h: visited pairs (s, a) and, per pair, the successors seen."""
+class _Counts:
+    """Visited pairs (s, a) and, per pair, the successors seen: of one stage, or of all stages."""
 
     __slots__ = (
         "pair_index",
@@ -55,11 +65,11 @@ class _Stage:
         "pair_action",
         "pair_count",
         "pair_reward",
+        "pair_reward_sq",
         "entry_index",
         "entry_pair",
         "entry_next",
         "entry_count",
-        "q",
     )
 
     def __init__(self) -> None:
@@ -68,15 +78,19 @@ class _Stage:
         self.pair_action = _GrowArray(np.int64)
         self.pair_count = _GrowArray(np.float64)  # N_h(s, a, .)
         self.pair_reward = _GrowArray(np.float64)  # sum of observed rewards, or the known reward
+        self.pair_reward_sq = _GrowArray(np.float64)  # sum of squared observed rewards (Bernstein bonus)
         self.entry_index: dict[int, int] = {}  # pair id * n_states + s' -> entry id
         self.entry_pair = _GrowArray(np.int64)
         self.entry_next = _GrowArray(np.int64)  # compact state index of s'
         self.entry_count = _GrowArray(np.float64)  # N_h(s, a, s')
-        self.q: np.ndarray = np.zeros(0)  # Q_h of each pair at the last optimisation
 
 
 class UCBVI:
-    """Episodic UCBVI with the paper's bonus, stage-dependent counts and constrained action sets.
+    """Episodic UCBVI with the paper's bonus and constrained action sets.
+
+    Defaults are Azar et al.'s: untried pairs are optimistic (Q = H-h), the counts are shared by
+    all stages, and Q is capped at H-h like V. The paper's configuration is
+    ``optimistic_init=False, stage_counts=True, cap_q=False`` (``UCBVI.paper(...)``).
 
     ``act`` follows the policy of the last optimisation (argmax over ``allowed`` of the optimistic Q,
     ties broken uniformly at random with the seeded RNG); ``observe`` adds one step to the counts;
@@ -90,8 +104,11 @@ class UCBVI:
         horizon: int,
         sigma: float = 20.0,
         seed: int | None = 0,
-        optimistic_init: bool = False,
+        optimistic_init: bool = True,
         reward: Union[str, RewardFn] = "observed",
+        stage_counts: bool = False,
+        cap_q: bool = True,
+        bonus: str = "bernstein",
     ) -> None:
         self.n_states = _positive_int(n_states, "n_states")
         self.n_actions = _positive_int(n_actions, "n_actions")
@@ -100,6 +117,11 @@ class UCBVI:
             raise ValueError(f"sigma must be a finite number > 0, got {sigma!r}")
         self.sigma = float(sigma)
         self.optimistic_init = bool(optimistic_init)
+        self.stage_counts = bool(stage_counts)
+        self.cap_q = bool(cap_q)
+        if bonus not in BONUSES:
+            raise ValueError(f"bonus must be one of {', '.join(BONUSES)}, got {bonus!r}")
+        self.bonus = bonus
         if isinstance(reward, str):
             if reward != "observed":
                 raise ValueError(f"reward must be 'observed' or a callable (h, s, a) -> [0, 1], got {reward!r}")
@@ -110,7 +132,9 @@ class UCBVI:
             raise ValueError(f"reward must be 'observed' or a callable (h, s, a) -> [0, 1], got {reward!r}")
         self._rng = random.Random(seed)
         H = self.horizon
-        self._stages = [_Stage() for _ in range(H)]
+        shared = _Counts()
+        self._stages = [_Counts() for _ in range(H)] if self.stage_counts else [shared] * H
+        self._q: list[np.ndarray] = [np.zeros(0) for _ in range(H)]  # Q_h of each pair, last optimisation
         self._cap = [float(H - h) for h in range(H)]
         # Q of a pair never tried at stage h.
         self._unseen_q = [self._cap[h] if self.optimistic_init else 0.0 for h in range(H)]
@@ -121,13 +145,28 @@ class UCBVI:
         self._allowed: dict[int, frozenset[int]] = {}
         self._allowed_rows = np.ones((16, self.n_actions), dtype=bool)
         self._allowed_size = _GrowArray(np.float64)
+        # Upper bounds of the return of (s, a), this step included (set_allowed's `bounds`; inf: H-h).
+        self._bound_rows = np.full((16, self.n_actions), np.inf)
+        self._bounds: dict[int, tuple[float, ...]] = {}
         self._v: list[np.ndarray] = [np.zeros(0) for _ in range(H + 1)]  # V_0..V_H (V_H = 0)
         self._dirty_from = -1  # highest stage whose Q may be stale; -1: nothing to do
         self._visited: set[int] = set()  # s * n_actions + a, any stage
         self.n_observations = 0
         self._version = 0
-        self._greedy_version = -1
+        self._greedy_version: tuple[int, bool] = (-1, False)
         self._greedy_q: list[np.ndarray] = [np.zeros(0) for _ in range(H)]
+
+    @classmethod
+    def paper(
+        cls, n_states: int, n_actions: int, horizon: int, sigma: float = 20.0, seed: int | None = 0,
+        reward: Union[str, RewardFn] = "observed",
+    ) -> "UCBVI":
+        """The paper's configuration: untried pairs at Q = 0, one set of counts per stage, Q not
+        capped, the Hoeffding-style bonus."""
+        return cls(
+            n_states, n_actions, horizon, sigma=sigma, seed=seed, optimistic_init=False, reward=reward,
+            stage_counts=True, cap_q=False, bonus="hoeffding",
+        )
 
     # ---- acting -----------------------------------------------------------------------------------
 
@@ -139,35 +178,43 @@ class UCBVI:
         if self.optimistic_init:
             self._record_allowed(s, actions)
         stage = self._stages[h]
-        q, unseen, base = stage.q, self._unseen_q[h], s * self.n_actions
+        q, unseen, base = self._q[h], self._unseen_q[h], s * self.n_actions
         n_q = len(q)
         best = -math.inf
         ties: list[int] = []
+        bounds = self._bound_rows[self._compact[s]] if s in self._compact else None
         for a in actions:
             lp = stage.pair_index.get(base + a)
-            value = float(q[lp]) if lp is not None and lp < n_q else unseen
+            if lp is not None and lp < n_q:
+                value = float(q[lp])
+            else:
+                value = unseen if bounds is None or not self.optimistic_init else min(unseen, float(bounds[a]))
             if value > best:
                 best, ties = value, [a]
             elif value == best:
                 ties.append(a)
         return ties[0] if len(ties) == 1 else ties[self._rng.randrange(len(ties))]
 
-    def greedy(self, h: int, s: int, allowed: Sequence[int]) -> int:
+    def greedy(self, h: int, s: int, allowed: Sequence[int], pessimistic: bool = False) -> int:
         """argmax over ``allowed`` of the learned model's Q without bonus (ties: lowest action id).
 
         Pairs never tried count as 0 whatever ``optimistic_init``; no RNG is used, so a verification
         phase is reproducible and does not perturb the exploration policy's random stream.
+        ``pessimistic=True`` maximises a lower confidence bound instead (Q with the bonus taken off
+        at every stage, floored at 0; untried pairs below every tried one): a pair seen a few
+        times with lucky returns does not displace one known from many episodes.
         """
         h = self._check_h(h)
         s = self._check_state(s, "s")
         actions = self._check_allowed(allowed)
-        self._update_greedy()
+        self._update_greedy(pessimistic)
         stage, q = self._stages[h], self._greedy_q[h]
         base = s * self.n_actions
         best_a, best = -1, -math.inf
+        unseen = -1.0 if pessimistic else 0.0
         for a in sorted(actions):
             lp = stage.pair_index.get(base + a)
-            value = float(q[lp]) if lp is not None and lp < len(q) else 0.0
+            value = float(q[lp]) if lp is not None and lp < len(q) else unseen
             if value > best:
                 best_a, best = a, value
         return best_a
@@ -176,11 +223,15 @@ class UCBVI:
         """Q_h(s, a) with bonus for every action, as used by ``act`` (values of the last optimisation)."""
         h = self._check_h(h)
         s = self._check_state(s, "s")
-        stage, q = self._stages[h], self._stages[h].q
+        stage, q = self._stages[h], self._q[h]
         out: dict[int, float] = {}
+        bounds = self._bound_rows[self._compact[s]] if s in self._compact and self.optimistic_init else None
         for a in range(self.n_actions):
             lp = stage.pair_index.get(s * self.n_actions + a)
-            out[a] = float(q[lp]) if lp is not None and lp < len(q) else self._unseen_q[h]
+            if lp is not None and lp < len(q):
+                out[a] = float(q[lp])
+            else:
+                out[a] = self._unseen_q[h] if bounds is None else min(self._unseen_q[h], float(bounds[a]))
         return out
 
     # ---- learning ---------------------------------------------------------------------------------
@@ -209,9 +260,11 @@ class UCBVI:
             stage.pair_action.append(a)
             stage.pair_count.append(0.0)
             stage.pair_reward.append(0.0 if self._reward_fn is None else self._known_reward(h, s, a))
+            stage.pair_reward_sq.append(0.0)
         stage.pair_count.data[lp] += 1.0
         if self._reward_fn is None:
             stage.pair_reward.data[lp] += r
+            stage.pair_reward_sq.data[lp] += r * r
         entry_key = lp * self.n_states + s_next
         le = stage.entry_index.get(entry_key)
         if le is None:
@@ -228,7 +281,8 @@ class UCBVI:
                 self._dirty_from = self.horizon - 1
         self._visited.add(key)
         self.n_observations += 1
-        self._dirty_from = max(self._dirty_from, h)
+        # Shared counts: a new observation changes every stage's Q.
+        self._dirty_from = max(self._dirty_from, h if self.stage_counts else self.horizon - 1)
         self._version += 1
 
     def end_episode(self) -> None:
@@ -266,11 +320,10 @@ class UCBVI:
         self._v[top + 1] = self._pad(self._v[top + 1], top + 1, n, terminal)
         for h in range(top, -1, -1):
             stage = self._stages[h]
-            stage.q, best = self._stage_q(stage, h, self._v[h + 1], n, bonus=True)
+            self._q[h], best = self._stage_q(stage, h, self._v[h + 1], n, bonus=1)
             cap = self._cap[h]
             if self.optimistic_init:
-                complete = self._complete_states(stage, n)
-                v = np.where(complete, np.minimum(best, cap), cap)
+                v = np.minimum(np.maximum(best, self._untried_value(stage, n, cap)), cap)
             else:
                 v = np.minimum(np.maximum(best, 0.0), cap)
             v[terminal] = 0.0
@@ -278,47 +331,78 @@ class UCBVI:
         self._v[H] = np.zeros(n)
         self._dirty_from = -1
 
-    def _update_greedy(self) -> None:
-        """Recompute the bonus-free Q (unseen pairs worth 0) if the counts changed since last time."""
-        if self._greedy_version == self._version:
+    def _update_greedy(self, pessimistic: bool = False) -> None:
+        """Recompute the bonus-free Q (unseen pairs worth 0), or the lower confidence bound, if the
+        counts changed since last time."""
+        if self._greedy_version == (self._version, pessimistic):
             return
         n = self._terminal.size
         terminal = self._terminal.view()
         v_next = np.zeros(n)
         for h in range(self.horizon - 1, -1, -1):
-            q, best = self._stage_q(self._stages[h], h, v_next, n, bonus=False)
+            q, best = self._stage_q(self._stages[h], h, v_next, n, bonus=-1 if pessimistic else 0)
             self._greedy_q[h] = q
             v_next = np.minimum(np.maximum(best, 0.0), self._cap[h])
             v_next[terminal] = 0.0
-        self._greedy_version = self._version
+        self._greedy_version = (self._version, pessimistic)
 
     def _stage_q(
-        self, stage: _Stage, h: int, v_next: np.ndarray, n_states_seen: int, bonus: bool
+        self, stage: _Counts, h: int, v_next: np.ndarray, n_states_seen: int, bonus: int
     ) -> tuple[np.ndarray, np.ndarray]:
-        """Q_h of every visited pair of this stage, and max_a Q_h(s, a) per state (-inf if none)."""
+        """Q_h of every visited pair of this stage, and max_a Q_h(s, a) per state (-inf if none).
+
+        `bonus` +1 adds the exploration bonus (optimism), 0 none (the learned model), -1 takes it
+        off (a lower confidence bound, floored at 0)."""
         n_pairs = stage.pair_count.size
         best = np.full(n_states_seen, -np.inf)
         if n_pairs == 0:
             return np.zeros(0), best
         counts = stage.pair_count.view()
-        weighted = stage.entry_count.view() * v_next[stage.entry_next.view()]
-        q = np.bincount(stage.entry_pair.view(), weights=weighted, minlength=n_pairs) / counts
+        v_seen = v_next[stage.entry_next.view()]
+        weighted = stage.entry_count.view() * v_seen
+        pairs = stage.entry_pair.view()
+        q = np.bincount(pairs, weights=weighted, minlength=n_pairs) / counts
+        expected_v = q.copy()
         if self._reward_fn is None:
             q += stage.pair_reward.view() / counts
         else:
             q += stage.pair_reward.view()
         if bonus:
             cap = self._cap[h]
-            q += np.minimum(np.sqrt(1.0 / counts) + cap / (self.sigma * counts), cap)
+            b = np.minimum(self._bonus(stage, pairs, weighted * v_seen, expected_v, counts) + cap / (self.sigma * counts), cap)
+            if bonus < 0:
+                np.maximum(q - b, 0.0, out=q)
+                np.maximum.at(best, stage.pair_state.view(), q)
+                return q, best
+            q += b
+            if self.cap_q:  # Azar et al.: no return above H - h (nor above the pair's own bound)
+                np.minimum(q, cap, out=q)
+                if self._bounds:
+                    np.minimum(q, self._bound_rows[stage.pair_state.view(), stage.pair_action.view()], out=q)
         np.maximum.at(best, stage.pair_state.view(), q)
         return q, best
 
-    def _complete_states(self, stage: _Stage, n_states_seen: int) -> np.ndarray:
-        """Per state: has every action of C_s been tried at this stage? (optimistic mode)."""
-        states = stage.pair_state.view()
-        in_allowed = self._allowed_rows[states, stage.pair_action.view()]
-        tried = np.bincount(states, weights=in_allowed, minlength=n_states_seen)
-        return tried >= self._allowed_size.view()
+    def _bonus(
+        self, stage: _Counts, pairs: np.ndarray, weighted_sq: np.ndarray, expected_v: np.ndarray, counts: np.ndarray
+    ) -> np.ndarray:
+        """The first term of the bonus: sqrt(1/N) (Hoeffding), or sqrt(2 (Var r + Var V') / N)."""
+        if self.bonus == "hoeffding":
+            return np.sqrt(1.0 / counts)
+        var_v = np.bincount(pairs, weights=weighted_sq, minlength=len(counts)) / counts - expected_v**2
+        if self._reward_fn is None:
+            mean_r = stage.pair_reward.view() / counts
+            var_r = stage.pair_reward_sq.view() / counts - mean_r**2
+        else:
+            var_r = 0.0
+        return np.sqrt(2.0 * np.maximum(var_v + var_r, 0.0) / counts)
+
+    def _untried_value(self, stage: _Counts, n_states_seen: int, cap: float) -> np.ndarray:
+        """Per state: the optimistic value of its best allowed action not tried yet (at this stage,
+        or at any with shared counts), min(H-h, its bound); -inf when every allowed action was tried."""
+        untried = self._allowed_rows[:n_states_seen].copy()
+        untried[stage.pair_state.view(), stage.pair_action.view()] = False
+        values = np.where(untried, np.minimum(self._bound_rows[:n_states_seen], cap), -np.inf)
+        return values.max(axis=1) if self.n_actions else np.full(n_states_seen, -np.inf)
 
     def _pad(self, v: np.ndarray, h: int, n: int, terminal: np.ndarray) -> np.ndarray:
         """Extend V_h with the closed-form value of states it has no entry for (no pair at stage h)."""
@@ -341,19 +425,42 @@ class UCBVI:
             self._allowed_size.append(float(self.n_actions))
             if idx == len(self._allowed_rows):
                 self._allowed_rows = np.concatenate([self._allowed_rows, np.ones_like(self._allowed_rows)])
+                self._bound_rows = np.concatenate([self._bound_rows, np.full_like(self._bound_rows, np.inf)])
         return idx
 
-    def set_allowed(self, s: int, allowed: Sequence[int]) -> None:
+    def set_allowed(self, s: int, allowed: Sequence[int], bounds: Sequence[float] | None = None) -> None:
         """Tell the agent C_s of state `s` without acting there (optimistic mode: an untried
         allowed action keeps V_h(s) at H-h; a state whose C_s is unknown counts every action).
 
-        A model rebuilt from stored episodes calls this for the states of the stored steps, so
-        it values them exactly as the live agent that acted in them did.
+        `bounds`, aligned with `allowed`, are known upper bounds of the return of each action in
+        s, this step included (e.g. how many rewarded steps the plan still allows after it): an
+        untried pair is then worth min(H-h, bound), and no Q exceeds its bound, so exploration
+        is not spent on options that cannot pay (an early end of the tour). A model rebuilt from
+        stored episodes calls this for the states of the stored steps, so it values them exactly
+        as the live agent that acted in them did.
         """
         s = self._check_state(s, "s")
         actions = self._check_allowed(allowed)
+        if bounds is not None:
+            if len(bounds) != len(allowed):
+                raise ValueError(f"bounds must have one value per allowed action, got {len(bounds)} for {len(allowed)}")
+            self._record_bounds(s, list(allowed), [float(b) for b in bounds])
         if self.optimistic_init:
             self._record_allowed(s, actions)
+
+    def _record_bounds(self, s: int, actions: list[int], bounds: list[float]) -> None:
+        """Remember the return bounds of state s (only the given actions change)."""
+        for b in bounds:
+            if math.isnan(b) or b < 0:
+                raise ValueError(f"bounds must be >= 0, got {b!r}")
+        key = tuple(bounds)
+        if self._bounds.get(s) == key:
+            return
+        self._bounds[s] = key
+        idx = self._index_of(s)
+        for a, b in zip(actions, bounds):
+            self._bound_rows[idx, operator.index(a)] = b
+        self._dirty_from = self.horizon - 1
 
     def _record_allowed(self, s: int, actions: list[int]) -> None:
         """Remember C_s (optimistic mode: V_h(s) = H-h while an allowed action is untried)."""

@@ -18,6 +18,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--learning", type=int, default=d.learning, help=f"UCBVI tours (default {d.learning}: 8 weeks of {TOURS_PER_WEEK:.0f})"
     )
+    p.add_argument("--evaluation", type=int, default=d.evaluation,
+                   help=f"tours with the learned policy, no exploration, learning off (default {d.evaluation})")
     p.add_argument("--verification", type=int, default=d.verification, help=f"static tours after learning (default {d.verification})")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--visitor-model", default=d.visitor_model, metavar="MODULE:CLASS")
@@ -29,6 +31,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                       help="untried pairs start at Q=H-h (default: explores beyond the static data)")
     init.add_argument("--paper-init", dest="optimistic", action="store_false",
                       help="untried pairs keep Q=0, as the paper's sparse update (see docs/learning.md)")
+    p.add_argument("--paper", action="store_true",
+                   help="the paper's learner: Q=0 for untried pairs, stage-dependent counts, every step's engagement "
+                   "as reward, no condition features (see docs/learning.md)")
     p.add_argument("--policy", default="ucbvi", choices=POLICIES,
                    help="the policy of the learning phase (default ucbvi)")
     p.add_argument("--no-figures", action="store_true")
@@ -45,7 +50,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 def cmd_study(args: argparse.Namespace) -> int:
     from pnpy.museum.study import StudyConfig, run_study
 
-    for name in ("static", "learning", "verification"):
+    for name in ("static", "learning", "evaluation", "verification"):
         if getattr(args, name) < 0:
             from pnpy.cli import UsageError
 
@@ -55,12 +60,14 @@ def cmd_study(args: argparse.Namespace) -> int:
         static=args.static,
         learning=args.learning,
         verification=args.verification,
+        evaluation=args.evaluation,
         seed=args.seed,
         visitor_model=args.visitor_model,
         plans=list(args.plans),
         exhibits=args.exhibits,
         sigma=args.sigma,
         optimistic=args.optimistic,
+        paper=args.paper,
         learned_policy=args.policy,
         figures=not args.no_figures,
         progress=not args.quiet,

@@ -1,12 +1,15 @@
-"""The simulated deployment of the paper: a static phase, learning with UCBVI, verification.
+"""The simulated deployment of the paper: static, learning with UCBVI, evaluation, verification.
 
 `run_study(StudyConfig(...))` simulates every tour with the full executor (see `sim.py`),
 writes all episodes to one SQLite store, and summarises each phase like the paper's
-evaluation: tours, exhibits visited, completion, engagement, the learning phase's change
-relative to static, and how much of the admissible state-action space was explored.
+evaluation: tours, exhibits described, completion (ended after every exhibit), the share that
+ended at all, engagement, each phase's change relative to static, and how much of the
+admissible state-action space was explored.
 
 - static: the plans' default policy (the museum's fixed tour), as the paper's first 103 days;
 - learning: UCBVI whose counts are warm-started from the static episodes in the store;
+- evaluation: the learned policy without exploration (greedy on the learned values, learning
+  off): the policy a museum would keep;
 - verification: the static policy again.
 """
 
@@ -20,10 +23,12 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Callable
 
+from pnpy.settings import DEFAULT_SIGMA, PAPER_LEARNER, LearnerConfig
+
 TOURS_PER_WEEK = 2300 / (103 / 7)
 """The museum's rate in the static deployment: 2,300 tours in 103 days."""
 
-PHASES = ("static", "learning", "verification")
+PHASES = ("static", "learning", "evaluation", "verification")
 TOURS = ("death", "tools", "religion", "art")
 
 
@@ -33,15 +38,30 @@ class StudyConfig:
     static: int = 2300
     learning: int = round(8 * TOURS_PER_WEEK)
     verification: int = round(2 * TOURS_PER_WEEK)
+    evaluation: int = 400
     seed: int = 0
     visitor_model: str = "pnpy.museum.visitor:DefaultVisitorModel"
     plans: list[str] = field(default_factory=lambda: [str(default_plan())])
     exhibits: str | None = None
-    sigma: float = 20.0
+    sigma: float = DEFAULT_SIGMA
     optimistic: bool = True
+    paper: bool = False
+    """The paper's learner configuration (`PAPER_LEARNER`) instead of pnpy's defaults."""
     learned_policy: str = "ucbvi"
+    evaluation_policy: str = "greedy"
+    """The evaluation phase's policy: `greedy` (the learned values) or `cautious` (their lower
+    confidence bound)."""
     figures: bool = True
     progress: bool = True
+
+
+def learner_of(cfg: StudyConfig) -> LearnerConfig:
+    """The learner a study runs: pnpy's defaults or the paper's, with the study's sigma and optimism."""
+    from dataclasses import replace
+
+    if cfg.paper:
+        return replace(PAPER_LEARNER, sigma=cfg.sigma)
+    return replace(LearnerConfig(), sigma=cfg.sigma, optimistic=cfg.optimistic)
 
 
 def default_plan() -> Path:
@@ -71,22 +91,27 @@ def run_study(cfg: StudyConfig, echo: Callable[[str], None] = print) -> StudyRes
     db = out / "episodes.db"
     for stale in (db, db.with_name(db.name + "-wal"), db.with_name(db.name + "-shm")):
         stale.unlink(missing_ok=True)
-    deployment = load_deployment(cfg.plans)
+    learner = learner_of(cfg)
+    deployment = load_deployment(cfg.plans, **learner.deployment_options())
     exhibits = load_exhibits(cfg.exhibits)
     model = load_visitor_model(cfg.visitor_model)
     rng = random.Random(cfg.seed)
     started = time.perf_counter()
     with EpisodeStore(db, power_safe=False) as store:
-        store.set_setting("sigma", cfg.sigma)
+        store.set_setting("sigma", learner.sigma)
         store.set_setting("horizon", deployment.horizon)
-        store.set_setting("optimistic_init", cfg.optimistic)
+        store.set_setting("optimistic_init", learner.optimistic)
+        store.set_setting("learner", "paper" if cfg.paper else "pnpy")
         store.set_setting("seed", cfg.seed)
-        session = LearningSession(
-            deployment, policy="static", seed=cfg.seed, store=store, sigma=cfg.sigma, optimistic_init=cfg.optimistic
-        )
+        session = LearningSession(deployment, policy="static", seed=cfg.seed, store=store, learner=learner)
         session.learn = False
         sim = TourSimulator(session, exhibits, model, seed=cfg.seed, store=store)
-        counts = {"static": cfg.static, "learning": cfg.learning, "verification": cfg.verification}
+        counts = {
+            "static": cfg.static,
+            "learning": cfg.learning,
+            "evaluation": cfg.evaluation,
+            "verification": cfg.verification,
+        }
         bar = _progress(sum(counts.values()), cfg.progress)
         week0 = 0
         for phase in PHASES:
@@ -97,7 +122,13 @@ def run_study(cfg: StudyConfig, echo: Callable[[str], None] = print) -> StudyRes
                 warm = session.warm_start_from_store(store)
                 session.learn = True
                 session.policy_name = cfg.learned_policy
-                echo(f"learning: UCBVI warm-started from {warm} static steps (sigma={cfg.sigma}, H={deployment.horizon})")
+                which = "the paper's learner" if cfg.paper else "pnpy's learner"
+                echo(f"learning: UCBVI ({which}) warm-started from {warm} static steps (sigma={learner.sigma}, H={deployment.horizon})")
+            elif phase == "evaluation":
+                if counts["learning"] <= 0:
+                    warm = session.warm_start_from_store(store)
+                session.learn = False
+                session.policy_name = cfg.evaluation_policy
             else:
                 session.learn = False
                 session.policy_name = "static"
@@ -139,16 +170,16 @@ def summarise(store, admissible: int, agent_pairs: int | None = None) -> tuple[d
                 "tours": st.tours,
                 "exhibits_mean": st.exhibits_mean,
                 "completion_rate": st.completion_rate,
+                "ended_rate": st.ended_rate,
                 "engagement_mean": st.engagement_mean,
             }
             for name, st in table.items()
         },
         "exploration": {"visited_pairs": explored.visited, "admissible_pairs": explored.admissible, "share": explored.share},
     }
-    if "learning" in table and "static" in table:
-        summary["learning_vs_static_percent"] = relative_change(table, "learning", "static")
-    if "verification" in table and "static" in table:
-        summary["verification_vs_static_percent"] = relative_change(table, "verification", "static")
+    for phase in ("learning", "evaluation", "verification"):
+        if phase in table and "static" in table:
+            summary[f"{phase}_vs_static_percent"] = relative_change(table, phase, "static")
     return summary, format_table(table, explored)
 
 

@@ -45,13 +45,13 @@ def format_table(
     """A plain-text table per phase, each phase's change against `baseline`, and exploration."""
     if not stats:
         return "no finished tours in the store"
-    header = f"{'phase':<14}{'tours':>7}{'exhibits':>10}{'completed':>11}{'engagement':>12}{'aborted':>9}"
+    header = f"{'phase':<14}{'tours':>7}{'exhibits':>10}{'completed':>11}{'ended':>8}{'engagement':>12}{'aborted':>9}"
     lines = [header, "-" * len(header)]
     for phase, s in stats.items():
         eng = "-" if s.engagement_mean is None else f"{s.engagement_mean:.3f}"
-        lines.append(
-            f"{phase:<14}{s.tours:>7}{s.exhibits_mean:>10.2f}{_pct(s.completion_rate) if s.tours else '-':>11}{eng:>12}{s.aborted:>9}"
-        )
+        done = _pct(s.completion_rate) if s.tours else "-"
+        ended = _pct(s.ended_rate) if s.tours else "-"
+        lines.append(f"{phase:<14}{s.tours:>7}{s.exhibits_mean:>10.2f}{done:>11}{ended:>8}{eng:>12}{s.aborted:>9}")
     if baseline in stats:
         changes = [(p, relative_change(stats, p, baseline)) for p in stats if p != baseline]
         if changes:
@@ -62,6 +62,8 @@ def format_table(
                     f"  {phase:<12} exhibits {_pct(c['exhibits'], True):>8}   completion {_pct(c['completion'], True):>8}"
                     f"   engagement {_pct(c['engagement'], True):>8}"
                 )
+    lines.append("")
+    lines.append("completed: ended after every exhibit of the tour (the paper's tour success); ended: reached endTour")
     if exploration is not None:
         lines.append("")
         share = exploration.share
@@ -125,7 +127,7 @@ def _weekly_figure(weeks: Sequence[WeekStats], path: Path) -> Path:
     panels = [
         ("(a) tours per week", "tours", [float(w.tours) for w in weeks], "bar"),
         ("(b) exhibits visited per tour", "exhibits", [w.exhibits_mean for w in weeks], "line"),
-        ("(c) tours completed", "completed (%)", [100 * w.completion_rate for w in weeks], "line"),
+        ("(c) tours completed (every exhibit)", "completed (%)", [100 * w.completion_rate for w in weeks], "line"),
         ("(d) engagement during tours", "mean engagement", [w.engagement_mean for w in weeks], "line"),
         ("(e) change of engagement level between consecutive actions", "mean change (levels)", [w.engagement_change for w in weeks], "line"),
     ]

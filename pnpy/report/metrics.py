@@ -6,7 +6,10 @@ policy, outcome, meta {"phase", "week", "exhibits"}), their steps (state keys of
 
 Definitions (docs/museum.md, "Reading the figures"):
 
-* a tour is *completed* when its outcome is `ended`;
+* a tour is *completed* (the paper's tour success) when its outcome is `ended` after every
+  exhibit of the tour was described (`meta["exhibits"]` gives the tour's size; a tour without
+  it counts as completed when it ended); it *ended* when its outcome is `ended` at all (it
+  reached endTour, perhaps after one exhibit): the `ended_rate`, reported apart;
 * an exhibit is *visited* when its describeExhibit started (a step with that action);
   in a store where describeExhibit never is a step (a plan that does not make it a
   learnable action), when its gotoExhibit_k started;
@@ -101,8 +104,16 @@ class TourRecord:
     """The action whose steps mark the stops (`gotoExhibit` when describeExhibit never is a step)."""
 
     @property
-    def completed(self) -> bool:
+    def ended(self) -> bool:
+        """The tour reached its goal (endTour), after however many exhibits."""
         return self.outcome == "ended"
+
+    @property
+    def completed(self) -> bool:
+        """The paper's tour success: ended after every exhibit of the tour was described."""
+        if not self.ended:
+            return False
+        return self.n_exhibits is None or self.exhibits_visited >= self.n_exhibits
 
     @property
     def exhibits_visited(self) -> int:
@@ -259,9 +270,12 @@ class PhaseStats:
     tours: int
     exhibits_mean: float
     completion_rate: float
+    """Tours that ended after describing every exhibit (the paper's tour success)."""
     engagement_mean: float | None
     aborted: int = 0
     """Episodes of this phase left out because their writer died."""
+    ended_rate: float = 0.0
+    """Tours that reached endTour at all (after however many exhibits)."""
 
 
 def _phase_stats(tours: Sequence[TourRecord], aborted: int = 0) -> PhaseStats:
@@ -272,6 +286,7 @@ def _phase_stats(tours: Sequence[TourRecord], aborted: int = 0) -> PhaseStats:
         completion_rate=sum(t.completed for t in tours) / n if n else 0.0,
         engagement_mean=_mean(m for t in tours for m in t.engagement_means()),
         aborted=aborted,
+        ended_rate=sum(t.ended for t in tours) / n if n else 0.0,
     )
 
 
@@ -291,7 +306,7 @@ def relative_change(
 ) -> dict[str, float | None]:
     """Change of `phase` against `baseline` in percent (+22.8 means 22.8% more), per metric."""
     if phase not in table or baseline not in table:
-        return {"exhibits": None, "completion": None, "engagement": None}
+        return {"exhibits": None, "completion": None, "ended": None, "engagement": None}
     a, b = table[phase], table[baseline]
 
     def pct(x: float | None, y: float | None) -> float | None:
@@ -302,6 +317,7 @@ def relative_change(
     return {
         "exhibits": pct(a.exhibits_mean, b.exhibits_mean),
         "completion": pct(a.completion_rate, b.completion_rate),
+        "ended": pct(a.ended_rate, b.ended_rate),
         "engagement": pct(a.engagement_mean, b.engagement_mean),
     }
 
@@ -369,6 +385,7 @@ class WeekStats:
     tours: int
     exhibits_mean: float
     completion_rate: float
+    """Tours that ended after every exhibit (the paper's tour success)."""
     engagement_mean: float | None
     engagement_change: float | None
     """Mean change of level (LOW=0, MEDIUM=1, HIGH=2) between consecutive measured actions."""
@@ -377,6 +394,8 @@ class WeekStats:
     change_down: float | None
     new_pairs: int
     cumulative_pairs: int
+    ended_rate: float = 0.0
+    """Tours that reached endTour at all."""
 
 
 def _level_changes(tour: TourRecord) -> list[int]:
@@ -415,6 +434,7 @@ def weekly_series(source: Source) -> list[WeekStats]:
                 change_down=sum(c < 0 for c in changes) / n if n else None,
                 new_pairs=new,
                 cumulative_pairs=cum,
+                ended_rate=stats.ended_rate,
             )
         )
     return out

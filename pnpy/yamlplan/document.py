@@ -250,30 +250,62 @@ def _meta(doc: Map, c: Compiler, instance: Instance, v: Vocabulary, place_ids: d
         meta["subplan_files"] = dict(c.subplan_files)
     meta["state"] = _state(doc.get("state"), c, place_ids)
     if doc.get("learning") is not None and not is_null(doc["learning"]):
-        meta["learning"] = _learning(doc["learning"], meta["state"])
+        meta["learning"] = _learning(doc["learning"], meta["state"], meta.get("conditions"), [ch.name for ch in c.choices])
     return meta
 
 
-def _learning(node: yaml.Node, state: dict[str, Any]) -> dict[str, Any]:
-    """The learning layer's MDP vocabulary: actions, feature flags, initial action, horizon."""
+def _learning(
+    node: yaml.Node, state: dict[str, Any], conditions: list[str] | None, choice_names: list[str]
+) -> dict[str, Any]:
+    """The learning layer's MDP vocabulary: actions, state features (visited flags and declared
+    conditions), initial action, horizon, the actions whose engagement is the reward, and the
+    choice points the learner decides (the others follow the plan's defaults)."""
     m = mapping(node, "`learning:`")
     m.check_keys(LEARNING_KEYS, "`learning:`")
     out: dict[str, Any] = {}
     if m.get("actions") is not None:
         out["actions"] = [word for word, _ in text_list(m["actions"], "`learning: actions:`")]
     if m.get("features") is not None:
-        features = []
+        features: list[Any] = []
+        feature_conditions: list[str] = []
         for word, item in text_list(m["features"], "`learning: features:`"):
             matches = [o for o in state["visited"] if fnmatch.fnmatchcase(o, word)]
-            if not matches:
-                known = list(state["visited"])
-                raise fail(f"`learning: features:` {word!r} matches no `once` option{did_you_mean(word, known)}", item)
-            features.extend(state["visited"][o] for o in matches if state["visited"][o] not in features)
+            if matches:
+                features.extend(state["visited"][o] for o in matches if state["visited"][o] not in features)
+            elif conditions is not None and word in conditions:
+                if word not in feature_conditions:
+                    feature_conditions.append(word)
+            else:
+                known = list(state["visited"]) + list(conditions or ())
+                raise fail(
+                    f"`learning: features:` {word!r} matches no `once` option and no declared condition"
+                    f"{did_you_mean(word, known)}",
+                    item,
+                )
         out["features"] = features
+        if feature_conditions:
+            out["feature_conditions"] = feature_conditions
     if m.get("initial") is not None:
         out["initial"] = text(m["initial"], "`learning: initial:`")
         if "actions" in out and out["initial"] not in out["actions"]:
             raise fail(f"`learning: initial:` {out['initial']!r} is not one of the learning actions", m["initial"])
+    if m.get("choices") is not None:
+        owned: list[str] = []
+        for word, item in text_list(m["choices"], "`learning: choices:`"):
+            if word not in choice_names:
+                raise fail(f"`learning: choices:` {word!r} is not a choice point of this plan{did_you_mean(word, choice_names)}", item)
+            if word not in owned:
+                owned.append(word)
+        out["choices"] = owned
+    if m.get("reward") is not None:
+        paid: list[str] = []
+        for word, item in text_list(m["reward"], "`learning: reward:`"):
+            known = out.get("actions")
+            matches = [a for a in known if fnmatch.fnmatchcase(a, word)] if known is not None else [word]
+            if not matches:
+                raise fail(f"`learning: reward:` {word!r} matches no learning action{did_you_mean(word, known or [])}", item)
+            paid.extend(a for a in matches if a not in paid)
+        out["reward"] = paid
     if m.get("horizon") is not None:
         value = construct(m["horizon"])
         if not isinstance(value, int) or isinstance(value, bool) or value < 1:
