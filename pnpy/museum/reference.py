@@ -585,12 +585,12 @@ def best_fixed(
         for r in range(max(len(race.rounds) for race in races)):
             racing = [race for race in races if r < len(race.rounds)]
             bar.describe(f"round {r + 1}: " + ", ".join(f"{x.tour} {len(x.alive)}" for x in racing))
-            for race, sums in zip(racing, _run(runner, [x.batch(r, s.seed) for x in racing], 10, bar.update)):
+            for race, sums in zip(racing, _run(runner, [x.batch(r, s.seed) for x in racing], 5, bar.update)):
                 race.cut(r, sums, s)
         bar.describe("confirmation")
         seeds = {race.tour: [_seed(s.seed, race.tour, "confirm", i) for i in range(s.confirm_tours)] for race in races}
         batches = [_Batch(x.tour, seeds[x.tour], x.pool(), x.branching, True) for x in races]
-        found = [_confirm(x, conf) for x, conf in zip(races, _run(runner, batches, 100, bar.update))]
+        found = [_confirm(x, conf) for x, conf in zip(races, _run(runner, batches, 50, bar.update))]
     finally:
         bar.close()
         runner.close()
