@@ -46,9 +46,10 @@ class LearnerConfig:
     """One set of counts per stage h, as the paper (False: shared by all stages)."""
     cap_q: bool = True
     """Q capped at H - h like V (the paper caps V only)."""
-    bonus: str = "bernstein"
-    """UCBVI's exploration bonus: "bernstein" (scales with the returns' observed variance) or
-    "hoeffding" (the paper's sqrt(1/N) + (H-h)/(sigma N))."""
+    bonus: str = "hoeffding"
+    """UCBVI's exploration bonus: "hoeffding" (the paper's sqrt(1/N) + (H-h)/(sigma N)) or
+    "bernstein" (scales with the returns' observed variance; explored less and measured worse
+    on the museum, docs/museum.md)."""
     net_bounds: bool = True
     """Optimism bounded by the nets: an option is worth at most the rewarded steps the plan
     still allows after it (the paper: H - h for every option)."""

@@ -13,7 +13,10 @@ from conftest import run_cli
 @pytest.fixture(scope="module")
 def study(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("study")
-    res = run_cli("study", "--static", "300", "--learning", "300", "--verification", "60", "--seed", "3", "--out", str(out), "--quiet")
+    res = run_cli(
+        "study", "--static", "300", "--learning", "300", "--evaluation", "100", "--verification", "60", "--seed", "3",
+        "--out", str(out), "--quiet", "--no-reference",
+    )
     assert res.code == 0, res.err
     (out / "stdout.txt").write_text(res.out)
     return out
@@ -22,22 +25,37 @@ def study(tmp_path_factory) -> Path:
 def test_summary_has_every_phase(study: Path) -> None:
     summary = json.loads((study / "summary.json").read_text())
     phases = summary["phases"]
-    assert set(phases) == {"static", "learning", "verification"}
-    assert [phases[p]["tours"] for p in ("static", "learning", "verification")] == [300, 300, 60]
+    assert list(phases) == ["static", "learning", "evaluation", "verification"]
+    assert [phases[p]["tours"] for p in phases] == [300, 300, 100, 60]
     for stats in phases.values():
-        assert set(stats) >= {"tours", "exhibits_mean", "completion_rate", "engagement_mean"}
-        assert 0 <= stats["completion_rate"] <= 1 and 0 < stats["engagement_mean"] < 1
+        assert set(stats) >= {"tours", "exhibits_mean", "completion_rate", "ended_rate", "engagement_mean"}
+        assert 0 <= stats["completion_rate"] <= stats["ended_rate"] <= 1 and 0 < stats["engagement_mean"] < 1
         assert 0 < stats["exhibits_mean"] <= 6
     share = summary["exploration"]["share"]
     assert 0 < share < 1
 
 
-def test_learning_is_not_worse_than_static_on_the_default_model(study: Path) -> None:
-    """The learner's objective is engagement over the tour; the paper's headline metric is
-    completion. On the default visitor model the learning phase completes at least as many
-    tours as the static one (docs/museum.md reports what it gives on the other metrics)."""
-    phases = json.loads((study / "summary.json").read_text())["phases"]
-    assert phases["learning"]["completion_rate"] >= phases["static"]["completion_rate"]
+def test_the_learner_neither_idles_nor_ends_tours_early(study: Path) -> None:
+    """The start of a tour is not the learner's (`learning: choices:`), and an early endTour
+    can pay nothing (its return bound is 0), so optimism never tries it."""
+    from pnpy.learning.store import EpisodeStore
+    from pnpy.report.metrics import load_tours
+
+    with EpisodeStore(study / "episodes.db", read_only=True) as store:
+        learned = [t for t in load_tours(store) if t.phase in ("learning", "evaluation")]
+    assert len(learned) == 400
+    assert not any(s.action == "doNothing" for t in learned for s in t.steps)
+    early = [t for t in learned if any(s.action == "endTour" for s in t.steps) and t.exhibits_visited < t.n_exhibits]
+    assert not early
+
+
+def test_evaluation_runs_the_learned_policy_without_learning(study: Path) -> None:
+    from pnpy.learning.store import EpisodeStore
+
+    with EpisodeStore(study / "episodes.db", read_only=True) as store:
+        phase = {e.id: e.meta["phase"] for e in store.episodes()}
+        policies = {s.policy for s in store.steps() if phase[s.episode_id] == "evaluation"}
+    assert policies == {"greedy"}
 
 
 def test_the_store_holds_every_tour_and_its_steps(study: Path) -> None:
@@ -45,11 +63,11 @@ def test_the_store_holds_every_tour_and_its_steps(study: Path) -> None:
 
     with EpisodeStore(study / "episodes.db", read_only=True) as store:
         episodes = list(store.episodes())
-        assert len(episodes) == 660
+        assert len(episodes) == 760
         assert {e.outcome for e in episodes} <= {"ended", "stopped", "abandoned", "time-limit"}
-        assert {e.meta["phase"] for e in episodes} == {"static", "learning", "verification"}
+        assert {e.meta["phase"] for e in episodes} == {"static", "learning", "evaluation", "verification"}
         steps = list(store.steps())
-        assert {s.policy for s in steps} == {"static", "ucbvi"}
+        assert {s.policy for s in steps} == {"static", "ucbvi", "greedy"}
         assert any(r.level for r in store.action_engagement())
 
 

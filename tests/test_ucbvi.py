@@ -360,7 +360,7 @@ transition_lists = st.integers(1, 4).flatmap(
 def test_q_matches_the_reference_with_incremental_updates(case: tuple) -> None:
     (n_s, n_a, hor), data, cuts, optimistic, allowed_sets, shared = case
     allowed = [sorted(x) for x in allowed_sets]
-    agent = UCBVI(n_s, n_a, hor, sigma=3.0, optimistic_init=optimistic, stage_counts=not shared, cap_q=not shared, seed=0)
+    agent = UCBVI(n_s, n_a, hor, sigma=3.0, optimistic_init=optimistic, stage_counts=not shared, cap_q=shared, seed=0)
     for s in range(n_s):
         agent.act(0, s, allowed[s])  # tells the agent C_s
     # end_episode at arbitrary cut points: the incremental update must equal a full recomputation.

@@ -108,7 +108,7 @@ class UCBVI:
         reward: Union[str, RewardFn] = "observed",
         stage_counts: bool = False,
         cap_q: bool = True,
-        bonus: str = "bernstein",
+        bonus: str = "hoeffding",
     ) -> None:
         self.n_states = _positive_int(n_states, "n_states")
         self.n_actions = _positive_int(n_actions, "n_actions")

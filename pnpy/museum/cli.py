@@ -37,6 +37,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--policy", default="ucbvi", choices=POLICIES,
                    help="the policy of the learning phase (default ucbvi)")
     p.add_argument("--no-figures", action="store_true")
+    p.add_argument("--no-reference", action="store_true", help="skip the best-fixed-policy reference row")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_study)
 
@@ -70,6 +71,7 @@ def cmd_study(args: argparse.Namespace) -> int:
         paper=args.paper,
         learned_policy=args.policy,
         figures=not args.no_figures,
+        reference=not args.no_reference,
         progress=not args.quiet,
     )
     result = run_study(cfg)

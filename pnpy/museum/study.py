@@ -53,6 +53,8 @@ class StudyConfig:
     confidence bound)."""
     figures: bool = True
     progress: bool = True
+    reference: bool = True
+    """Also search (or read from the cache) the best fixed policy for the visitor model and map."""
 
 
 def learner_of(cfg: StudyConfig) -> LearnerConfig:
@@ -148,6 +150,12 @@ def run_study(cfg: StudyConfig, echo: Callable[[str], None] = print) -> StudyRes
             from pnpy.report.figures import write_figures
 
             figures = write_figures(store, out, admissible)
+    if cfg.reference:
+        from pnpy.museum.reference import reference_for
+
+        ref = reference_for(cfg.visitor_model, cfg.exhibits, progress=cfg.progress)
+        summary["reference"] = reference_summary(ref)
+        table += "\n\n" + format_reference(ref, summary["phases"].get("static"))
     seconds = time.perf_counter() - started
     summary["config"] = {k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(cfg).items() if k not in ("progress",)}
     summary["seconds"] = round(seconds, 1)
@@ -181,6 +189,36 @@ def summarise(store, admissible: int, agent_pairs: int | None = None) -> tuple[d
         if phase in table and "static" in table:
             summary[f"{phase}_vs_static_percent"] = relative_change(table, phase, "static")
     return summary, format_table(table, explored)
+
+
+def reference_summary(ref: Any) -> dict[str, Any]:
+    """summary.json's `reference`: the best fixed policy (pooled over tours) with its intervals."""
+    p = ref.pooled
+    return {
+        "policy": {name: t.best.label() for name, t in ref.tours.items()},
+        "tours": p.tours,
+        "exhibits_mean": p.exhibits_mean,
+        "exhibits_ci": list(p.exhibits_ci),
+        "completion_rate": p.completion_rate,
+        "completion_ci": list(p.completion_ci),
+        "ended_rate": p.ended_rate,
+        "engagement_mean": p.engagement_mean,
+        "source": "the fast stand-in (pnpy museum best-fixed), confirmation visitors",
+    }
+
+
+def format_reference(ref: Any, static: dict[str, Any] | None) -> str:
+    """The reference row printed under the study's table."""
+    p = ref.pooled
+    lines = [
+        f"{'best fixed':<14}{p.tours:>7}{p.exhibits_mean:>10.2f}{100 * p.completion_rate:>10.1f}%{100 * p.ended_rate:>7.1f}%"
+        f"{p.engagement_mean:>12.3f}   (stand-in; exhibits 95% CI {p.exhibits_ci[0]:.2f}-{p.exhibits_ci[1]:.2f})",
+        "  per tour: " + "; ".join(f"{name} {t.best.label()}" for name, t in ref.tours.items()),
+    ]
+    if static and static.get("exhibits_mean"):
+        gain = 100.0 * (p.exhibits_mean / static["exhibits_mean"] - 1.0)
+        lines.append(f"  exhibits against this study's static phase: {gain:+.1f}%")
+    return "\n".join(lines)
 
 
 class _progress:
