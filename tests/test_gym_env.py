@@ -300,7 +300,7 @@ def test_error_in_the_episode_reaches_the_caller() -> None:
 
 def test_plan_env_over_another_world() -> None:
     """PlanEnv is not tied to the museum: here, scripted actions and no visitor at all."""
-    dep = load_deployment([str(MUSEUM)])
+    dep = load_deployment([str(MUSEUM)], condition_features=False, reward_all_steps=True)  # the paper's MDP
 
     def scripted_tour(session: LearningSession, rng: random.Random, options: dict) -> str:
         plan = dep.plans[options.get("plan", "tools")]

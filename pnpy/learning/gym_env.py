@@ -57,6 +57,10 @@ RunEpisode = Callable[[LearningSession, random.Random, dict], Any]
 the `random.Random` given; the dict is reset's ``options``. What it returns is ``info["result"]``."""
 
 
+MAX_EPISODES_WITHOUT_CHOICE = 100
+"""How many episodes `reset` plays, at most, to find one that reaches a real choice."""
+
+
 @dataclass(frozen=True)
 class Decision:
     """A real choice of the running episode: stage h, encoded state, C_s (sorted ids)."""
@@ -206,6 +210,8 @@ class PlanEnv(gym.Env):
         if horizon is not None and horizon < 1:
             raise ValueError(f"horizon must be >= 1, got {horizon}")
         self.deployment = deployment
+        # An external agent decides every choice point, a tour's start included.
+        deployment.learned_choices = {name: None for name in deployment.learned_choices}
         self.horizon = horizon or deployment.horizon
         self.observation_kind = observation
         self._run_episode = run_episode
@@ -232,22 +238,29 @@ class PlanEnv(gym.Env):
         super().reset(seed=seed)
         self._holder.stop()
         self._decision = None
-        episode_seed = int(self.np_random.integers(0, 2**63 - 1))
-        rng = random.Random(episode_seed)
-        session = self._session
-        session.rng = random.Random(rng.getrandbits(64))  # the rewards drawn in U(bin)
-        session.current = None
-        run, opts = self._run_episode, dict(options or {})
-        thread = _EpisodeThread(lambda: run(session, rng, opts), self._save_context)
-        self._holder.thread = thread
-        self._counted = 0
-        kind, payload = thread.start()
-        if kind == "error":
+        # A tour can end before its first real choice (a visitor who leaves during the
+        # introduction): that tour offers nothing to decide, so the next one is played.
+        for _ in range(MAX_EPISODES_WITHOUT_CHOICE):
+            episode_seed = int(self.np_random.integers(0, 2**63 - 1))
+            rng = random.Random(episode_seed)
+            session = self._session
+            session.rng = random.Random(rng.getrandbits(64))  # the rewards drawn in U(bin)
+            session.current = None
+            run, opts = self._run_episode, dict(options or {})
+            thread = _EpisodeThread(lambda: run(session, rng, opts), self._save_context)
+            self._holder.thread = thread
+            self._counted = 0
+            kind, payload = thread.start()
+            if kind == "error":
+                self._holder.stop()
+                raise payload
+            if kind == "decision":
+                break
             self._holder.stop()
-            raise payload
-        if kind != "decision":
-            self._holder.stop()
-            raise RuntimeError("the episode ended before its first choice: nothing for an agent to decide")
+        else:
+            raise RuntimeError(
+                f"{MAX_EPISODES_WITHOUT_CHOICE} episodes in a row ended before their first choice: nothing for an agent to decide"
+            )
         self._pending_reward = self._collect_reward()
         self._decision = payload
         return self._observation(payload.state), self._info(payload)
@@ -426,7 +439,10 @@ class MuseumEnv(PlanEnv):
         from pnpy.museum.study import default_plan
         from pnpy.museum.visitor import DEFAULT_MODEL, load_visitor_model
 
-        deployment = load_deployment(list(plans) if plans else [str(default_plan())])
+        # The paper's MDP (<v, n, a_p, e, t>, every step paid), so external agents face its task.
+        deployment = load_deployment(
+            list(plans) if plans else [str(default_plan())], condition_features=False, reward_all_steps=True
+        )
         if visitor_model is None or isinstance(visitor_model, str):
             model = load_visitor_model(visitor_model or DEFAULT_MODEL)
         else:
