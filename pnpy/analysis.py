@@ -47,23 +47,25 @@ class PlanAnalysis:
 def analyse(plan: Plan, max_markings: int = 100_000) -> PlanAnalysis:
     """Explore the plan's net and read the result in plan terms."""
     reach = explore(plan.net, max_markings=max_markings)
-    n_p = plan.net.n_places
-    marked = [False] * n_p
-    for m in reach.markings:
-        for i, v in enumerate(m):
-            if v:
-                marked[i] = True
     result = PlanAnalysis(plan, reach)
-    result.unreached_places = [i for i in range(n_p) if not marked[i]]
+    result.unreached_places = [i for i, bound in enumerate(reach.bounds) if not bound]
     result.dead_transitions = sorted(reach.dead_transitions)
-    result.goal_reachable = any(any(m[p] >= n for p, n in plan.goal_places) for m in reach.markings)
-    result.fail_reachable = any(any(m[p] >= n for p, n in plan.fail_places) for m in reach.markings)
+    n = len(reach)
+    result.goal_reachable = any(_holds(reach, i, plan.goal_places) for i in range(n))
+    result.fail_reachable = any(_holds(reach, i, plan.fail_places) for i in range(n))
     result.choice_points = find_choice_points(plan, reach)
     ends = plan.goal_places + plan.fail_places
     for i in reach.deadlocks:
-        m = reach.markings[i]
-        (result.terminals if any(m[p] >= n for p, n in ends) else result.deadlocks).append(i)
+        (result.terminals if _holds(reach, i, ends) else result.deadlocks).append(i)
     return result
+
+
+def _holds(reach: Reachability, i: int, targets: list[tuple[int, int]]) -> bool:
+    """Whether marking `i` holds at least its count in one of the (place, count) targets."""
+    if not targets:
+        return False
+    counts = dict(reach.sparse(i))
+    return any(counts.get(p, 0) >= n for p, n in targets)
 
 
 def find_choice_points(plan: Plan, reach: Reachability) -> list[ChoicePoint]:
@@ -153,8 +155,30 @@ def trap_warnings(plan: Plan, vocabulary: set[str] | None = None) -> list[Diagno
     return out
 
 
-def reachability_warnings(analysis: PlanAnalysis) -> list[Diagnostic]:
-    """Unreached places, dead transitions, unreachable goal, undecided conflicts."""
+def is_action_exit(plan: Plan, cp: ChoicePoint) -> bool:
+    """Whether a conflict is only the ways a running action stops: its shared places are
+    action places and every candidate ends, interrupts or fails an action it consumes (an
+    action's end against `[c] X.interrupt`). The executor settles these; no user chooses."""
+    if not all(plan.places[p].action for p in cp.places):
+        return False
+    net = plan.net
+    for t in cp.candidates:
+        inputs = {p for p, _ in net.inputs(t)}
+        stops = any(c.kind in ("end", "interrupt", "fail") and inputs.intersection(c.places) for c in plan.transitions[t].calls)
+        if not stops:
+            return False
+    return True
+
+
+def is_declared(plan: Plan, cp: ChoicePoint) -> bool:
+    """Whether a conflict is among the options of one choice point the plan declares."""
+    return any(set(cp.candidates) <= {t for ts in spec.options.values() for t in ts} for spec in plan.choice_points)
+
+
+def reachability_warnings(analysis: PlanAnalysis, verbose: bool = False) -> list[Diagnostic]:
+    """Unreached places, dead transitions, unreachable goal, undecided conflicts (only those a
+    user did not choose: not an action's own end against its interrupts, not a declared choice
+    point, unless `verbose`)."""
     plan = analysis.plan
     out: list[Diagnostic] = []
     reach = analysis.reach
@@ -182,6 +206,8 @@ def reachability_warnings(analysis: PlanAnalysis) -> list[Diagnostic]:
         out.append(Diagnostic("warning", "no reachable marking reaches the goal", goal.location))
     declared = {t: cp.name for cp in plan.choice_points for ts in cp.options.values() for t in ts}
     for cp in analysis.choice_points:
+        if not verbose and (is_action_exit(plan, cp) or is_declared(plan, cp)):
+            continue
         first = plan.transitions[cp.candidates[0]]
         names = ", ".join(describe_transition(plan, t) for t in cp.candidates)
         where = ", ".join(describe_place(plan, p) for p in cp.places)

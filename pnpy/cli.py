@@ -87,8 +87,11 @@ def plan_specs(path: Path) -> list[str]:
     return [str(path)]
 
 
-def validate_file(path: Path | str, vocabulary: set[str] | None, max_markings: int) -> list[Diagnostic]:
-    """All diagnostics of one plan (load errors included)."""
+def validate_file(
+    path: Path | str, vocabulary: set[str] | None, max_markings: int, verbose: bool = False
+) -> list[Diagnostic]:
+    """All diagnostics of one plan (load errors included); `verbose` adds the notes on every
+    conflict, action exits and declared choice points included."""
     from pnpy.analysis import analyse, reachability_warnings, trap_warnings
     from pnpy.loader import load_plan
 
@@ -102,7 +105,7 @@ def validate_file(path: Path | str, vocabulary: set[str] | None, max_markings: i
     for sub in plan.subplans.values():
         found.extend(sub.warnings)
     found.extend(trap_warnings(plan, vocabulary))
-    found.extend(reachability_warnings(analyse(plan, max_markings)))
+    found.extend(reachability_warnings(analyse(plan, max_markings), verbose))
     return list(dict.fromkeys(found))  # woven rules can repeat one finding at one place
 
 
@@ -114,10 +117,12 @@ def cmd_validate(args: argparse.Namespace) -> int:
     if not files:
         raise UsageError("no plan files found in " + ", ".join(args.plans))
     errors = 0
+    shown: set[Diagnostic] = set()  # a template's instances can share one finding
     for path in [spec for f in files for spec in plan_specs(f)]:
-        diags = validate_file(path, vocabulary, args.max_markings)
+        diags = validate_file(path, vocabulary, args.max_markings, args.verbose)
         for d in diags:
-            if d.severity == "error" or not args.quiet:
+            if (d.severity == "error" or not args.quiet) and d not in shown:
+                shown.add(d)
                 print(d)
         bad = sum(1 for d in diags if d.severity == "error")
         errors += bad
@@ -130,7 +135,14 @@ def cmd_validate(args: argparse.Namespace) -> int:
 
 
 def cmd_analyze(args: argparse.Namespace) -> int:
-    from pnpy.analysis import analyse, describe_marking, describe_place, describe_transition
+    from pnpy.analysis import (
+        analyse,
+        describe_marking,
+        describe_place,
+        describe_transition,
+        is_action_exit,
+        is_declared,
+    )
     from pnpy.loader import load_plan
 
     plan = load_plan(args.plan)
@@ -158,7 +170,8 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     print(f"choice points: {len(a.choice_points)}")
     for cp in a.choice_points:
         where = ", ".join(describe_place(plan, p) for p in cp.places)
-        print(f"  at {where} (in {cp.markings} markings):")
+        kind = " action exit" if is_action_exit(plan, cp) else " declared" if is_declared(plan, cp) else ""
+        print(f"  at {where} (in {cp.markings} markings){kind}:")
         for t in cp.candidates:
             tr = plan.transitions[t]
             guard = f" guard [{tr.guard_text}]" if tr.guard_text else ""
@@ -286,7 +299,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--conditions", help="comma-separated condition vocabulary: warn on guards over other atoms")
     p.add_argument("--max-markings", type=int, default=100_000, help="reachability bound (default 100000)")
     p.add_argument("-q", "--quiet", action="store_true", help="print errors only")
-    p.add_argument("-v", "--verbose", action="store_true", help="also list the files that are fine")
+    p.add_argument(
+        "-v",
+        "--verbose",
+        action="store_true",
+        help="also list the files that are fine, and note every conflict (an action's end against its"
+        " interrupts, declared choice points)",
+    )
     p.set_defaults(func=cmd_validate)
 
     p = sub.add_parser("analyze", aliases=["analyse"], help="reachability summary and choice points")

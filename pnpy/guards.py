@@ -21,6 +21,7 @@ No ``eval``/``exec`` is used anywhere: the parser is a small hand-written recurs
 
 from __future__ import annotations
 
+import functools
 import re
 import string
 from dataclasses import dataclass
@@ -60,6 +61,9 @@ Eval = Callable[[ValueOf], bool]
 #: The atom alphabet: upstream's, plus ``_`` (upstream's own plans use ``timed_out``, ``X_true``).
 ATOM_PATTERN = r'[A-Za-z][-@A-Za-z0-9._#{,}<>"+^/_]*'
 _ATOM_RE = re.compile(ATOM_PATTERN)
+#: Atoms of PNML input: upstream accepts any name without blanks or guard operators.
+PNML_ATOM_PATTERN = r"[^ \t\r\n\f\v()!&|\[\]]+"
+_PNML_ATOM_RE = re.compile(PNML_ATOM_PATTERN)
 _ATOM_START = frozenset(string.ascii_letters)
 _ATOM_CHARS = frozenset(string.ascii_letters + string.digits + '-@._#{,}<>"+^/_')
 _BLANKS = " \t\r\n\f\v"
@@ -201,8 +205,9 @@ class Atom(Guard):
     name: str
 
     def __post_init__(self) -> None:
-        """Reject names the parser could never read back, so ``str`` always re-parses."""
-        if not is_atom(self.name):
+        """Reject names the parser could never read back, so ``str`` always re-parses (PNML's
+        wider names need ``parse_guard(text, any_names=True)``)."""
+        if not _is_any_atom(self.name):
             raise ValueError(f"not a valid guard atom: {self.name!r}")
 
     def _collect_atoms(self) -> Iterable[str]:
@@ -351,6 +356,11 @@ def is_atom(name: object) -> bool:
     )
 
 
+def _is_any_atom(name: object) -> bool:
+    """Whether ``name`` is an atom of PNML input (see PNML_ATOM_PATTERN), not a reserved word."""
+    return isinstance(name, str) and _PNML_ATOM_RE.fullmatch(name) is not None and name.lower() not in RESERVED_WORDS
+
+
 def internal_condition(atom: str) -> tuple[str, str] | None:
     """``'X.finished'`` -> ``('X', 'finished')``: an atom about executable X's own state.
 
@@ -390,45 +400,49 @@ def _describe(tok: _Tok) -> str:
     return repr(tok.text)
 
 
-def _tokenize(text: str, start: int, end: int) -> list[_Tok]:
-    """Split ``text[start:end]`` into tokens; columns count from the start of ``text``."""
+_TOKEN_RE = re.compile(r"([ \t\r\n\f\v]+)|([()])|(&&|\|\|)|(!)|(" + ATOM_PATTERN + ")")
+_PNML_TOKEN_RE = re.compile(r"([ \t\r\n\f\v]+)|([()])|(&&|\|\|)|(!)|(" + PNML_ATOM_PATTERN + ")")
+
+
+def _tokenize(text: str, start: int, end: int, any_names: bool = False) -> list[_Tok]:
+    """Split ``text[start:end]`` into tokens; columns count from the start of ``text``.
+
+    One regular-expression match per token, so long guards cost linear time. With
+    ``any_names`` (PNML input), an atom is any run of characters that are not blanks or
+    guard operators, as upstream reads them (PNPgen names timed actions `5`: `[5.finished]`).
+    """
     toks: list[_Tok] = []
+    match = (_PNML_TOKEN_RE if any_names else _TOKEN_RE).match
     i = start
     while i < end:
-        c = text[i]
-        col = i + 1
-        if c in _BLANKS:
-            i += 1
-        elif c == "(" or c == ")":
-            toks.append(_Tok(c, c, col))
-            i += 1
-        elif c == "!":
-            toks.append(_Tok(_NOT, c, col))
-            i += 1
-        elif c == "&" or c == "|":
-            if i + 1 < end and text[i + 1] == c:
-                toks.append(_Tok(_AND if c == "&" else _OR, c + c, col))
-                i += 2
-            else:
-                raise GuardSyntaxError(f"single {c!r} is not an operator; write {c + c!r}", col, text)
-        elif c in _ATOM_START:
-            j = i + 1
-            while j < end and text[j] in _ATOM_CHARS:
-                j += 1
-            word = text[i:j]
-            kind = _KEYWORDS.get(word.lower(), _ATOM)
-            toks.append(_Tok(kind, word, col))
-            i = j
-        elif c in _ATOM_CHARS:
-            raise GuardSyntaxError(f"an atom must start with a letter, not {c!r}", col, text)
-        elif c == "[" or c == "]":
-            raise GuardSyntaxError(
-                f"{c!r} cannot appear inside a guard; group with '(' and ')'", col, text
-            )
-        else:
-            raise GuardSyntaxError(f"character {c!r} is not allowed in a guard", col, text)
+        m = match(text, i, end)
+        if m is None:
+            _bad_character(text, i, end)
+        group = m.lastindex
+        word = m.group()
+        if group == 2:
+            toks.append(_Tok(word, word, i + 1))
+        elif group == 3:
+            toks.append(_Tok(_AND if word == "&&" else _OR, word, i + 1))
+        elif group == 4:
+            toks.append(_Tok(_NOT, word, i + 1))
+        elif group == 5:
+            toks.append(_Tok(_KEYWORDS.get(word.lower(), _ATOM), word, i + 1))
+        i = m.end()
     toks.append(_Tok(_EOF, "", end + 1))
     return toks
+
+
+def _bad_character(text: str, i: int, end: int) -> NoReturn:
+    """Raise the error for a character no token can start with."""
+    c, col = text[i], i + 1
+    if c == "&" or c == "|":
+        raise GuardSyntaxError(f"single {c!r} is not an operator; write {c + c!r}", col, text)
+    if c in _ATOM_CHARS:
+        raise GuardSyntaxError(f"an atom must start with a letter, not {c!r}", col, text)
+    if c == "[" or c == "]":
+        raise GuardSyntaxError(f"{c!r} cannot appear inside a guard; group with '(' and ')'", col, text)
+    raise GuardSyntaxError(f"character {c!r} is not allowed in a guard", col, text)
 
 
 # --------------------------------------------------------------------------- parser
@@ -597,13 +611,20 @@ class _Parser:
         )
 
 
-def parse_guard(text: str) -> Guard:
+def parse_guard(text: str, any_names: bool = False) -> Guard:
     """Parse a guard's text (with or without its ``[...]``) into a Guard; empty is TRUE.
 
+    ``any_names``: PNML's atoms (any name without blanks or operators, see `_tokenize`).
     Raises GuardSyntaxError with the 1-based column, in ``text``, where the problem is.
+    Guards are immutable, so a text parsed before (an aliased guard) is not parsed again.
     """
     if not isinstance(text, str):
         raise TypeError(f"a guard is text, got {type(text).__name__}")
+    return _parse_cached(text, any_names)
+
+
+@functools.lru_cache(maxsize=4096)
+def _parse_cached(text: str, any_names: bool) -> Guard:
     start, end = 0, len(text)
     while start < end and text[start] in _BLANKS:
         start += 1
@@ -613,4 +634,4 @@ def parse_guard(text: str) -> Guard:
         if text[end - 1] != "]" or end - start < 2:
             raise GuardSyntaxError("'[' is never closed", start + 1, text)
         start, end = start + 1, end - 1
-    return _Parser(text, _tokenize(text, start, end)).parse()
+    return _Parser(text, _tokenize(text, start, end, any_names)).parse()

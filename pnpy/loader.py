@@ -9,6 +9,7 @@ includes itself, directly or through others, is an error naming the cycle.
 from __future__ import annotations
 
 import importlib
+import os
 from pathlib import Path
 from typing import Callable
 
@@ -95,13 +96,33 @@ def _key(path: Path, instance: str | None) -> str:
     return f"{path.resolve()}#{instance}" if instance else str(path.resolve())
 
 
-def find_subplan_file(directory: Path, name: str) -> Path | None:
-    """The plan file called `name` in `directory`, if any (PNML first, as upstream)."""
+def find_subplan_file(directory: Path, name: str, listing: frozenset[str] | None = None) -> Path | None:
+    """The plan file called `name` in `directory`, if any (PNML first, as upstream).
+
+    `listing` (the directory's file names, see `plan_file_names`) saves a lookup per name; a
+    name no file system could hold (too long, a NUL) names no file.
+    """
+    names = plan_file_names(directory) if listing is None else listing
     for ext in PLAN_EXTENSIONS:
-        candidate = directory / f"{name}{ext}"
-        if candidate.is_file():
-            return candidate
+        if f"{name}{ext}" in names:
+            return directory / f"{name}{ext}"
     return None
+
+
+def plan_file_names(directory: Path) -> frozenset[str]:
+    """Names of the plan files in `directory` (empty when it cannot be listed)."""
+    try:
+        entries = list(os.scandir(directory))
+    except OSError:
+        return frozenset()
+    out = set()
+    for entry in entries:
+        try:
+            if entry.name.lower().endswith(PLAN_EXTENSIONS) and entry.is_file():
+                out.add(entry.name)
+        except OSError:
+            continue
+    return frozenset(out)
 
 
 def attach_subplans(plan: Plan, path: Path, stack: tuple[str, ...]) -> None:
@@ -109,16 +130,17 @@ def attach_subplans(plan: Plan, path: Path, stack: tuple[str, ...]) -> None:
     the plan (`plan.meta["subplan_files"]`, relative to it), else one beside `path`."""
     directory = path.parent
     explicit = plan.meta.get("subplan_files") or {}
+    listing = plan_file_names(directory)
     for place in plan.places:
         action = place.action
         if not action or action in plan.subplans:
             continue
         if action in explicit:
             target, instance = split_instance(directory / str(explicit[action]))
-            if not target.is_file():
+            if not _is_file(target):
                 raise PlanError(f"sub-plan file {explicit[action]!r} not found", place.location)
         else:
-            found = find_subplan_file(directory, action)
+            found = find_subplan_file(directory, action, listing)
             if found is None:
                 continue
             target, instance = found, None
@@ -128,6 +150,14 @@ def attach_subplans(plan: Plan, path: Path, stack: tuple[str, ...]) -> None:
             raise PlanError(f"sub-plan {action!r} includes itself ({chain})", place.location)
         spec = f"{target}#{instance}" if instance else target
         plan.subplans[action] = load_plan(spec, True, stack)
+
+
+def _is_file(path: Path) -> bool:
+    """`path.is_file()`, false for a path no file system could hold (too long, a NUL...)."""
+    try:
+        return path.is_file()
+    except (OSError, ValueError):
+        return False
 
 
 def _stem(key: str) -> str:

@@ -131,7 +131,7 @@ class Plan:
 class PlanBuilder:
     """Collects located nodes and arcs from a loader, then builds a `Plan`."""
 
-    def __init__(self, name: str, source: str, strict_calls: bool = True) -> None:
+    def __init__(self, name: str, source: str, strict_calls: bool = True, any_names: bool = False) -> None:
         self.name = name
         self.source = source
         self.net = PetriNet(name)
@@ -146,6 +146,8 @@ class PlanBuilder:
         self.choice_points: list[ChoicePointSpec] = []
         self.meta: dict[str, Any] = {}
         self.strict_calls = strict_calls
+        self.any_names = any_names
+        """PNML input: guard atoms may be any name without blanks or operators (`5.finished`)."""
 
     def warn(self, message: str, location: Location) -> None:
         self.warnings.append(Diagnostic("warning", message, location))
@@ -219,6 +221,8 @@ class PlanBuilder:
     def build(self) -> Plan:
         places = self._build_places()
         transitions = [self._build_transition(i, places) for i in range(len(self._transitions))]
+        if self.any_names:
+            self.meta.setdefault("any_names", True)
         plan = Plan(
             name=self.name,
             source=self.source,
@@ -271,7 +275,7 @@ class PlanBuilder:
                     default_guard = True
                     break
         try:
-            guard = parse_guard(guard_text or "")
+            guard = parse_guard(guard_text or "", self.any_names)
         except GuardSyntaxError as exc:
             col = (loc.column or 1) if loc.column else None
             where = Location(loc.file, loc.line, col)

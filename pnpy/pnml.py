@@ -34,7 +34,7 @@ def read_pnml(data: bytes, source: str, strict_calls: bool = True) -> Plan:
         raise PlanError("PNML document has no <net> element", _loc(source, root))
     nodes = list(_net_children(net))
     name = plan_name_from_path(source)
-    builder = PlanBuilder(name, source, strict_calls=strict_calls)
+    builder = PlanBuilder(name, source, strict_calls=strict_calls, any_names=True)
     for node in nodes:
         if node.tag == "comment":
             text = (node.findtext("text/value") or node.findtext("text") or "").strip()

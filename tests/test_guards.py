@@ -343,11 +343,15 @@ def test_nodes_are_immutable_hashable_and_picklable() -> None:
 
 
 def test_constructors_validate() -> None:
-    """Trees built by hand obey the same rules as parsed ones, so they print re-parseably."""
-    for bad in ["", "and", "NOT", "True", "3a", "a b", "a(b)", "_a", "a!", "caf\u00e9"]:
+    """Trees built by hand obey the same rules as parsed ones, so they print re-parseably
+    (names of PNML input, which need not start with a letter, included)."""
+    for bad in ["", "and", "NOT", "True", "a b", "a(b)", "a!", "a&&b", "[a]"]:
         with pytest.raises(ValueError):
             Atom(bad)
         assert not is_atom(bad)
+    for pnml_only in ["3a", "_a", "caf\u00e9", "5.finished"]:
+        assert Atom(pnml_only).name == pnml_only and not is_atom(pnml_only)
+        assert parse_guard(str(Atom(pnml_only)), any_names=True) == Atom(pnml_only)
     for word in RESERVED_WORDS:
         assert not is_atom(word) and not is_atom(word.upper())
     assert is_atom("x>3") and is_atom("robot_0#pathLeft.finished")

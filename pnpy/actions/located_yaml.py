@@ -52,15 +52,22 @@ def _loc(source: str, node: yaml.Node) -> Location:
 
 
 def load_located(text: str, source: str) -> Node | None:
-    """Parse one YAML document; None for an empty one."""
+    """Parse one YAML document; None for an empty one.
+
+    The plan reader's composer does the parsing (`pnpy.yamlplan.source.parse_yaml`), so a
+    configuration file gets the same limits and located errors as a plan: bad characters,
+    deep nesting, alias bombs, tags.
+    """
+    from pnpy.yamlplan.source import parse_yaml
+
     try:
-        root = yaml.compose(text, Loader=yaml.SafeLoader)
-    except yaml.MarkedYAMLError as exc:
-        mark = exc.problem_mark or exc.context_mark
-        where = Location(source, mark.line + 1, mark.column + 1) if mark else Location(source)
-        raise YamlLocError(f"YAML does not parse: {exc.problem or exc.context}", where) from None
-    except yaml.YAMLError as exc:
-        raise YamlLocError(f"YAML does not parse: {exc}", Location(source)) from None
+        root = parse_yaml(text.encode("utf-8", "surrogatepass"), source)
+    except PlanError as exc:
+        message = exc.message
+        for prefix in ("YAML syntax error: ", "YAML error: "):
+            if message.startswith(prefix):
+                message = "YAML does not parse: " + message[len(prefix) :]
+        raise YamlLocError(message, exc.location) from None
     if root is None:
         return None
     return _convert(root, source, SafeConstructor())

@@ -9,7 +9,7 @@ goes afterwards (an `Ending`). Parsers (`.er`, YAML, inline rules of text plans)
 from __future__ import annotations
 
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from fnmatch import fnmatchcase
 
 from pnpy.diagnostics import Location
@@ -89,6 +89,8 @@ class RecoveryAction:
     timeout: int | None = None
     ruled: bool = False
     """`lookForPerson*`: the rules apply to this recovery action too (PNPgen's marker)."""
+    location: Location | None = field(default=None, compare=False)
+    """Where it was written, when the reader knows (YAML rules); else the rule's location."""
 
     def __str__(self) -> str:
         text = self.name + ("*" if self.ruled else "")
@@ -129,6 +131,10 @@ class Rule:
     """True when `condition` is what must hold (`require:` / `ensure:`): the recovery then
     runs when it does not."""
     name: str | None = None
+    condition_location: Location | None = field(default=None, compare=False)
+    """Where the condition was written (YAML rules); None: at the rule."""
+    ending_location: Location | None = field(default=None, compare=False)
+    """Where the ending was written (YAML rules); None: at the rule."""
 
     def __post_init__(self) -> None:
         if self.kind not in RULE_KINDS:

@@ -81,7 +81,7 @@ def weave_at(builder: PlanBuilder, rule: Rule, place_id: str) -> None:
 
 def apply_rules(plan: Plan, rules: list[Rule]) -> Plan:
     """A built plan with rules woven in (rebuilt from its nodes; sub-plans kept)."""
-    builder = PlanBuilder(plan.name, plan.source, strict_calls=False)
+    builder = PlanBuilder(plan.name, plan.source, strict_calls=False, any_names=bool(plan.meta.get("any_names")))
     for p in plan.places:
         builder.add_place(p.id, p.label.text, plan.net.initial[p.index], p.location, p.outcome, p.position, p.params)
     for t in plan.transitions:
@@ -163,7 +163,8 @@ def _triggers(builder: PlanBuilder, view: NetView, site: Site, rule: Rule) -> li
     if rule.kind == "failure":
         if rule.condition == TRUE:
             return [(f"{x}.fail", joint)]
-        return [(f"{x}.fail [{all_of([parse_guard(f'{x}.failed'), rule.trigger])}]", joint)]
+        failed = parse_guard(f"{x}.failed", builder.any_names)
+        return [(f"{x}.fail [{all_of([failed, rule.trigger])}]", joint)]
     if rule.kind == "before":
         if not site.starts:
             raise _problem(rule, site, "nothing starts it")
@@ -212,7 +213,7 @@ def _guard_of(builder: PlanBuilder, view: NetView, t: int) -> Guard:
                     guard_text = f"{action}.{'finished' if call.kind == 'end' else 'failed'}"
                     break
     try:
-        return parse_guard(guard_text or "")
+        return parse_guard(guard_text or "", builder.any_names)
     except GuardSyntaxError as exc:
         raise PlanError(f"guard [{guard_text}] of {tid!r} does not parse: {exc}", loc) from None
 

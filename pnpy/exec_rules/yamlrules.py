@@ -19,6 +19,7 @@ See docs/execution-rules.md for the whole syntax.
 from __future__ import annotations
 
 import difflib
+from dataclasses import replace
 
 import yaml
 
@@ -142,9 +143,29 @@ def parse_rule_node(node: yaml.Node, source: str) -> Rule:
     condition, negated = _condition(fields, kind, node, source)
     if "do" not in fields:
         raise _error("a rule needs 'do:' (the recovery, ending with an ending such as skip_action)", node, source)
-    actions, ending = parse_recovery_node(fields["do"][1], source)
+    do_node = fields["do"][1]
+    actions, ending = parse_recovery_node(do_node, source)
     name = _scalar(fields["name"][1], source, "name") if "name" in fields else None
-    return Rule(kind, pattern, condition, actions, ending, node_location(node, source), negated, name)
+    given = [fields[k][1] for k in ("if", "require", "ensure") if k in fields]
+    return Rule(
+        kind,
+        pattern,
+        condition,
+        actions,
+        ending,
+        node_location(node, source),
+        negated,
+        name,
+        condition_location=node_location(given[0], source) if given else None,
+        ending_location=node_location(_last(do_node), source),
+    )
+
+
+def _last(do_node: yaml.Node) -> yaml.Node:
+    """The node of a `do:` that holds its ending (the last item of a list)."""
+    if isinstance(do_node, yaml.SequenceNode) and do_node.value:
+        return do_node.value[-1]
+    return do_node
 
 
 def _condition(
@@ -189,7 +210,7 @@ def parse_recovery_node(node: yaml.Node, source: str) -> tuple[tuple[RecoveryAct
         try:
             if parse_ending_word(text) is not None:
                 raise RuleSyntaxError(f"{text} ends a recovery: it must come last")
-            actions.append(parse_recovery_action(text))
+            actions.append(replace(parse_recovery_action(text), location=node_location(item, source)))
         except RuleSyntaxError as exc:
             raise _error(exc.message, item, source) from None
     if isinstance(last, yaml.MappingNode):

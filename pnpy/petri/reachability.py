@@ -13,19 +13,24 @@ marking (`path_to`) is a shortest one. It stops early, with `complete=False` and
 Queries whose answer an incomplete exploration cannot decide (`is_k_bounded`, a `reachable` or
 `find` that found nothing) raise `ReachabilityError` instead of guessing.
 
-Internally markings are tuples numbered in discovery order (0 = initial), and the edges are kept
-as compressed rows: the out-edges of marking `i` are `_dst[_start[i]:_start[i + 1]]`, fired by
-the transitions at the same positions of `_via`, in transition index order.
+Internally markings are sparse: a sorted tuple of (place, count) pairs for the marked places
+only, so a plan of 10,000 steps does not keep 10,000 counts per marking. `markings` shows them
+as full tuples (built on access), `sparse(i)` as stored. They are numbered in discovery order
+(0 = initial), and the edges are kept as compressed rows: the out-edges of marking `i` are
+`_dst[_start[i]:_start[i + 1]]`, fired by the transitions at the same positions of `_via`, in
+transition index order.
 """
 
 from __future__ import annotations
 
-import operator
 from collections import deque
 from dataclasses import dataclass
-from typing import Callable, Iterable, Mapping, Sequence, Union
+from typing import Callable, Iterable, Iterator, Mapping, Sequence, Union, overload
 
 from .net import Marking, NetError, PetriNet
+
+Sparse = tuple[tuple[int, int], ...]
+"""A marking as stored: (place, count) pairs of the marked places, by place index."""
 
 Predicate = Union[Callable[[Marking], bool], Mapping[str, int]]
 """A marking test: a callable, or {place id: minimum count} (every listed place must hold that many)."""
@@ -71,14 +76,61 @@ def _predicate(net: PetriNet, pred: Predicate) -> Callable[[Marking], bool]:
     raise ReachabilityError(f"a marking predicate must be a callable or a mapping, got {type(pred).__name__}")
 
 
+def to_sparse(marking: Sequence[int]) -> Sparse:
+    """A full marking as (place, count) pairs of its marked places."""
+    return tuple((p, n) for p, n in enumerate(marking) if n)
+
+
+def to_dense(sparse: Sparse, n_places: int) -> Marking:
+    """(place, count) pairs back to a full marking of `n_places` counts."""
+    m = [0] * n_places
+    for p, n in sparse:
+        m[p] = n
+    return tuple(m)
+
+
+class MarkingView(Sequence[Marking]):
+    """The reachable markings as full tuples, built when asked for (storage stays sparse)."""
+
+    def __init__(self, sparse: list[Sparse], n_places: int) -> None:
+        self._sparse = sparse
+        self._n = n_places
+
+    def __len__(self) -> int:
+        return len(self._sparse)
+
+    @overload
+    def __getitem__(self, i: int) -> Marking: ...
+
+    @overload
+    def __getitem__(self, i: slice) -> list[Marking]: ...
+
+    def __getitem__(self, i: int | slice) -> Marking | list[Marking]:
+        if isinstance(i, slice):
+            return [to_dense(s, self._n) for s in self._sparse[i]]
+        return to_dense(self._sparse[i], self._n)
+
+    def __iter__(self) -> Iterator[Marking]:
+        n = self._n
+        return (to_dense(s, n) for s in self._sparse)
+
+    def __eq__(self, other: object) -> bool:
+        if isinstance(other, Sequence):
+            return len(self) == len(other) and all(a == tuple(b) for a, b in zip(self, other))
+        return NotImplemented
+
+    def __repr__(self) -> str:
+        return f"MarkingView({len(self)} markings)"
+
+
 class Reachability:
     """The result of `explore`: reachable markings, the edges between them, and queries on them."""
 
     def __init__(
         self,
         net: PetriNet,
-        markings: list[Marking],
-        index: dict[Marking, int],
+        markings: list[Sparse],
+        index: dict[Sparse, int],
         parent: list[int],
         parent_via: list[int],
         start: list[int],
@@ -89,8 +141,9 @@ class Reachability:
         unbounded: Unbounded | None,
     ) -> None:
         self.net = net
-        self.markings = markings
-        """Reachable markings found, in breadth-first discovery order; index 0 is the initial one."""
+        self._sparse = markings
+        self.markings: MarkingView = MarkingView(markings, net.n_places)
+        """Reachable markings found (full tuples), in breadth-first discovery order; 0 is the initial one."""
         self.complete = complete
         """True when every reachable marking was found and expanded."""
         self.message = message
@@ -130,8 +183,12 @@ class Reachability:
         return self._edges
 
     def index_of(self, marking: Sequence[int]) -> int | None:
-        """The index of `marking`, or None when it was not reached."""
-        return self._index.get(tuple(marking))
+        """The index of `marking` (a full marking), or None when it was not reached."""
+        return self._index.get(to_sparse(marking))
+
+    def sparse(self, i: int) -> Sparse:
+        """Marking `i` as stored: (place, count) pairs of its marked places."""
+        return self._sparse[i]
 
     def is_expanded(self, i: int) -> bool:
         return 0 <= i < self.n_expanded
@@ -203,9 +260,9 @@ class Reachability:
         Use it to find markings that can no longer reach a goal: `set(range(len(r))) - r.reaching(goal)`.
         On an incomplete result the set is a lower bound.
         """
-        test = _predicate(self.net, pred)
+        test = self._matcher(pred)
         rs, rsrc, _ = self._reverse()
-        seen = {i for i, m in enumerate(self.markings) if test(m)}
+        seen = {i for i in range(len(self._sparse)) if test(i)}
         stack = list(seen)
         while stack:
             j = stack.pop()
@@ -220,9 +277,9 @@ class Reachability:
 
     def find_index(self, pred: Predicate) -> int | None:
         """The first marking (fewest firings from the initial one) satisfying `pred`, else None."""
-        test = _predicate(self.net, pred)
-        for i, m in enumerate(self.markings):
-            if test(m):
+        test = self._matcher(pred)
+        for i in range(len(self._sparse)):
+            if test(i):
                 return i
         if not self.complete:
             raise ReachabilityError(f"no marking found, but the exploration is incomplete: {self.message}")
@@ -253,8 +310,12 @@ class Reachability:
     def bounds(self) -> list[int]:
         """The largest count each place holds in the explored markings (by place index)."""
         if self._bounds is None:
-            n_p = self.net.n_places
-            self._bounds = [max(col) for col in zip(*self.markings)] if n_p else []
+            bounds = [0] * self.net.n_places
+            for m in self._sparse:
+                for p, n in m:
+                    if n > bounds[p]:
+                        bounds[p] = n
+            self._bounds = bounds
         return self._bounds
 
     def bound(self, place: int | str) -> int:
@@ -289,7 +350,7 @@ class Reachability:
     def marking_dict(self, i: int) -> dict[str, int]:
         """Marking `i` as {place id: count} for the places that hold tokens."""
         ids = self.net.place_ids
-        return {ids[p]: n for p, n in enumerate(self.markings[i]) if n}
+        return {ids[p]: n for p, n in self._sparse[i]}
 
     def raise_if_incomplete(self) -> None:
         """Raise ReachabilityError with `message` unless the exploration was complete."""
@@ -315,6 +376,21 @@ class Reachability:
 
     # -- internals -----------------------------------------------------------------------------
 
+    def _matcher(self, pred: Predicate) -> Callable[[int], bool]:
+        """`pred` as a test of a marking index ({place: count} tests read the sparse form)."""
+        if isinstance(pred, Mapping) and not callable(pred):
+            need = [(self.net.place(pid), int(n)) for pid, n in pred.items()]
+            store = self._sparse
+
+            def test(i: int) -> bool:
+                counts = dict(store[i])
+                return all(counts.get(p, 0) >= n for p, n in need)
+
+            return test
+        check = _predicate(self.net, pred)
+        view = self.markings
+        return lambda i: check(view[i])
+
     def _check_expanded(self, i: int) -> None:
         if not 0 <= i < self.n_expanded:
             if 0 <= i < len(self.markings):
@@ -324,7 +400,7 @@ class Reachability:
     def _reverse(self) -> tuple[list[int], list[int], list[int]]:
         """Compressed rows of the reversed graph: (row starts, sources, transitions)."""
         if self._rev is None:
-            n = len(self.markings)
+            n = len(self._sparse)
             counts = [0] * (n + 1)
             for j in self._dst:
                 counts[j + 1] += 1
@@ -357,22 +433,33 @@ def explore(net: PetriNet, initial: Sequence[int] | None = None, max_markings: i
     """Breadth-first reachability graph of `net` from `initial` (its own initial marking by default).
 
     Stops at the first proof of unboundedness, or when `max_markings` markings are stored and
-    another would be added; both give `complete=False` and a `message`.
+    another would be added; both give `complete=False` and a `message`. Work and memory per
+    marking grow with its marked places and enabled transitions, not with the net's size.
     """
     if max_markings < 1:
         raise ValueError(f"max_markings must be at least 1, got {max_markings}")
     idx = net.index
     m0 = _initial(net, initial)
-    check = idx.enabled
     delta = idx.delta
     affected = idx.affected
     affected_set = [frozenset(a) for a in affected]
     may_grow = any(sum(v for _, v in d) > 0 for d in delta)
     inhibited = [frozenset(p for p, _ in row) for row in idx.inhib]
     has_inhib = any(inhibited)
+    pre, inhib = idx.pre, idx.inhib
 
-    markings: list[Marking] = [m0]
-    index: dict[Marking, int] = {m0: 0}
+    def enabled_in(counts: dict[int, int], t: int) -> bool:
+        for p, w in pre[t]:
+            if counts.get(p, 0) < w:
+                return False
+        for p, w in inhib[t]:
+            if counts.get(p, 0) >= w:
+                return False
+        return True
+
+    s0 = to_sparse(m0)
+    markings: list[Sparse] = [s0]
+    index: dict[Sparse, int] = {s0: 0}
     parent: list[int] = [-1]
     parent_via: list[int] = [-1]
     start: list[int] = [0]
@@ -383,37 +470,40 @@ def explore(net: PetriNet, initial: Sequence[int] | None = None, max_markings: i
     # For the covering check: token sum of each marking, and the nearest ancestor with a smaller sum.
     tsum: list[int] = [sum(m0)]
     lower: list[int] = [-1]
-    ge = operator.ge
 
     unbounded: Unbounded | None = None
     message = ""
     i = 0
     while i < len(markings):
-        m = markings[i]
+        m = dict(markings[i])
         en = pending[i]
         pending[i] = None
         assert en is not None
         n_before = len(markings)
         overflow = False
         for t in en:
-            ml = list(m)
+            m2 = dict(m)
             for p, v in delta[t]:
-                ml[p] += v
-            m2 = tuple(ml)
-            j = index.get(m2)
+                n = m2.get(p, 0) + v
+                if n:
+                    m2[p] = n
+                else:
+                    del m2[p]
+            key = tuple(sorted(m2.items()))
+            j = index.get(key)
             if j is None:
                 j = len(markings)
                 if j >= max_markings:
                     overflow = True
                     break
-                index[m2] = j
-                markings.append(m2)
+                index[key] = j
+                markings.append(key)
                 parent.append(i)
                 parent_via.append(t)
                 affs = affected_set[t]
                 en2 = [u for u in en if u not in affs]
                 for u in affected[t]:
-                    if check(m2, u):
+                    if enabled_in(m2, u):
                         en2.append(u)
                 en2.sort()
                 pending.append(en2)
@@ -425,7 +515,7 @@ def explore(net: PetriNet, initial: Sequence[int] | None = None, max_markings: i
                     tsum.append(s2)
                     lower.append(c)
                     if unbounded is None and c >= 0:
-                        unbounded = _covered(net, m2, j, c, markings, parent, parent_via, tsum, lower, ge,
+                        unbounded = _covered(net, m2, j, c, markings, parent, parent_via, tsum, lower,
                                              inhibited if has_inhib else None)
             via.append(t)
             dst.append(j)
@@ -454,15 +544,14 @@ def explore(net: PetriNet, initial: Sequence[int] | None = None, max_markings: i
 
 def _covered(
     net: PetriNet,
-    m2: Marking,
+    m2: dict[int, int],
     j: int,
     c: int,
-    markings: list[Marking],
+    markings: list[Sparse],
     parent: list[int],
     parent_via: list[int],
     tsum: list[int],
     lower: list[int],
-    ge: Callable[[int, int], bool],
     inhibited: list[frozenset[int]] | None,
 ) -> Unbounded | None:
     """An ancestor of marking `j` that `m2` strictly covers (a valid pumping loop), else None.
@@ -475,8 +564,8 @@ def _covered(
     while a >= 0:
         if tsum[a] < s2:
             ma = markings[a]
-            if all(map(ge, m2, ma)):
-                found = _pumping(net, m2, j, a, ma, parent, parent_via, inhibited)
+            if all(m2.get(p, 0) >= n for p, n in ma):
+                found = _pumping(net, m2, j, a, dict(ma), parent, parent_via, inhibited)
                 if found is not None:
                     return found
             a = parent[a]
@@ -487,10 +576,10 @@ def _covered(
 
 def _pumping(
     net: PetriNet,
-    m2: Marking,
+    m2: dict[int, int],
     j: int,
     a: int,
-    ma: Marking,
+    ma: dict[int, int],
     parent: list[int],
     parent_via: list[int],
     inhibited: list[frozenset[int]] | None,
@@ -502,7 +591,7 @@ def _pumping(
         loop.append(parent_via[k])
         k = parent[k]
     loop.reverse()
-    grow = tuple(p for p in range(len(m2)) if m2[p] > ma[p])
+    grow = tuple(sorted(p for p, n in m2.items() if n > ma.get(p, 0)))
     if inhibited is not None:
         blocked = set().union(*(inhibited[t] for t in loop))
         if blocked.intersection(grow):

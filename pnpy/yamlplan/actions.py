@@ -36,7 +36,7 @@ from pnpy.yamlplan.nodes import (
     text,
 )
 from pnpy.yamlplan.pieces import Branch, Exit
-from pnpy.yamlplan.syntax import BUILTIN_ACTIONS, EXECUTABLE, PARAM_WORD
+from pnpy.yamlplan.syntax import BUILTIN_ACTIONS, EXECUTABLE, MAX_NAME_LENGTH, PARAM_WORD, clip
 
 if TYPE_CHECKING:
     from pnpy.yamlplan.compiler import Compiler
@@ -44,6 +44,7 @@ if TYPE_CHECKING:
 
 def plain_action(c: Compiler, word: str, node: yaml.Node, entry: int) -> int:
     """A step written as a bare word: the executable of that name, without parameters."""
+    check_length(word, node)
     if not EXECUTABLE.fullmatch(word):
         raise fail(f"{word!r} is not an action name (letters, digits, _ - + @ #; no dots or blanks)", node)
     _check_declared(c, word, node, None, bare=True)
@@ -69,6 +70,7 @@ def sense_step(c: Compiler, m: Map, entry: int) -> int | None:
 def subplan_step(c: Compiler, m: Map, entry: int) -> int:
     node = m["subplan"]
     name = text(node, "`subplan:`")
+    check_length(name, node)
     if not EXECUTABLE.fullmatch(name):
         raise fail(
             f"sub-plan name {name!r} must be a plan file's name without extension"
@@ -107,6 +109,12 @@ def wait_step(c: Compiler, m: Map, entry: int) -> int | None:
 
 
 # -- the action pattern -------------------------------------------------------------------
+
+
+def check_length(name: str, node: yaml.Node) -> None:
+    """An executable name past MAX_NAME_LENGTH is an error (it names a sub-plan file too)."""
+    if len(name) > MAX_NAME_LENGTH:
+        raise fail(f"executable name {clip(name)} is longer than {MAX_NAME_LENGTH} characters", node)
 
 
 def _start(c: Compiler, exec_name: str, params: dict[str, Any], node: yaml.Node, entry: int) -> int:
@@ -150,6 +158,7 @@ def _side_exit(c: Compiler, place: int, steps: yaml.Node, guard: Guard, call: st
 def _executable(c: Compiler, m: Map, action_node: yaml.Node) -> tuple[str, dict[str, Any]]:
     """The executable name and the parameters of an `action:` or `sense:` step."""
     action = text(action_node, "the action name")
+    check_length(action, action_node)
     if not EXECUTABLE.fullmatch(action):
         raise fail(f"{action!r} is not an action name (letters, digits, _ - + @ #; no dots or blanks)", action_node)
     params_node = m.get("params")
@@ -159,6 +168,7 @@ def _executable(c: Compiler, m: Map, action_node: yaml.Node) -> tuple[str, dict[
     name_node = m.get("name")
     if name_node is not None:
         name = text(name_node, "`name:`")
+        check_length(name, name_node)
         if not EXECUTABLE.fullmatch(name):
             raise fail(f"executable name {name!r} must be letters, digits, _ - + @ # (no dots or blanks)", name_node)
         return name, params
@@ -178,7 +188,9 @@ def _executable(c: Compiler, m: Map, action_node: yaml.Node) -> tuple[str, dict[
                 value,
             )
         parts.append(word)
-    return "_".join(parts), params
+    name = "_".join(parts)
+    check_length(name, action_node)
+    return name, params
 
 
 def _params(node: yaml.Node | None, m: Map) -> dict[str, Any]:

@@ -8,7 +8,7 @@ no condition sequence produces) only for choices made of `once` options alone.
 from __future__ import annotations
 
 from pnpy.diagnostics import Diagnostic
-from pnpy.petri.reachability import explore
+from pnpy.petri.reachability import Reachability, explore
 from pnpy.plan import Plan
 
 MAX_MARKINGS = 50_000
@@ -30,7 +30,7 @@ def choice_runout_warnings(plan: Plan) -> list[Diagnostic]:
         where = cp.location or plan.places[0].location
         place = net.place(cp.meta["place"])
         options = [t for ts in cp.options.values() for t in ts]
-        stuck = any(m[place] > 0 and not any(net.is_enabled(m, t) for t in options) for m in reach.markings)
+        stuck = any(_runs_out(reach, i, place, options) for i in range(len(reach)))
         if stuck:
             out.append(
                 Diagnostic(
@@ -50,3 +50,16 @@ def choice_runout_warnings(plan: Plan) -> list[Diagnostic]:
                 )
             )
     return out
+
+
+def _runs_out(reach: Reachability, i: int, place: int, options: list[int]) -> bool:
+    """Marking `i` has the choice's token and enables none of its options."""
+    counts = dict(reach.sparse(i))
+    if not counts.get(place):
+        return False
+    net = reach.net
+    return not any(
+        all(counts.get(p, 0) >= w for p, w in net.inputs(t))
+        and all(counts.get(p, 0) < w for p, w in net.inhibitors(t))
+        for t in options
+    )

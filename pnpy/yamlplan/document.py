@@ -38,8 +38,16 @@ from pnpy.yamlplan.nodes import (
 )
 from pnpy.yamlplan.pieces import Vocabulary
 from pnpy.yamlplan.raw import add_raw
+from pnpy.yamlplan.rulecheck import check_rules
 from pnpy.yamlplan.source import parse_yaml
-from pnpy.yamlplan.syntax import LEARNING_KEYS, OUTCOME_KEYS, STATE_KEYS, TOP_LEVEL_KEYS, is_name
+from pnpy.yamlplan.syntax import (
+    LEARNING_KEYS,
+    OUTCOME_KEYS,
+    STATE_KEYS,
+    TOP_LEVEL_KEYS,
+    UNHANDLED_FAILURE,
+    is_name,
+)
 from pnpy.yamlplan.template import (
     Expander,
     Instance,
@@ -87,6 +95,7 @@ def compile_plans(data: bytes, source: str, pick: str | None = None, every: bool
     file, wanted = split_source(source)
     wanted = pick or wanted
     doc, found = instances_of(data, file)
+    all_instances = found
     names = [i.name for i in found if i.name is not None]
     if wanted is not None:
         if not names:
@@ -105,6 +114,7 @@ def compile_plans(data: bytes, source: str, pick: str | None = None, every: bool
             doc.key_node("instances"),
         )
     defines = read_defines(doc)
+    _check_distinct_names(doc, all_instances, defines, file)
     plans: list[Plan] = []
     for instance in found:
         try:
@@ -112,16 +122,30 @@ def compile_plans(data: bytes, source: str, pick: str | None = None, every: bool
             plans.append(compile_plan(expanded, instance, file))
         except PlanError as exc:
             raise instance_error(exc, instance.name) from None
-    seen: dict[str, str | None] = {}
-    for plan, instance in zip(plans, found):
-        if plan.name in seen:
-            raise fail(
-                f"instances {seen[plan.name]!r} and {instance.name!r} both make plan {plan.name!r}:"
-                " put ${instance} in `plan:`",
-                doc.get("plan") or doc.node,
-            )
-        seen[plan.name] = instance.name
     return plans
+
+
+def _check_distinct_names(doc: Map, instances: list[Instance], defines: dict[str, yaml.Node], file: str) -> None:
+    """Two instances of a template must make plans of different names, whichever instance
+    is loaded (only `plan:` is expanded for this, so picking one instance stays cheap)."""
+    if len(instances) < 2:
+        return
+    node = doc.get("plan")
+    seen: dict[str, str | None] = {}
+    for instance in instances:
+        if node is None:
+            name = instance.name or plan_name_from_path(file)
+        else:
+            try:
+                name = text(Expander(defines).expand(node, instance.env), "`plan:`")
+            except PlanError as exc:
+                raise instance_error(exc, instance.name) from None
+        if name in seen:
+            raise fail(
+                f"instances {seen[name]!r} and {instance.name!r} both make plan {name!r}: put ${{instance}} in `plan:`",
+                node or doc.node,
+            )
+        seen[name] = instance.name
 
 
 def compile_plan(doc: Map, instance: Instance, file: str) -> Plan:
@@ -151,7 +175,7 @@ def compile_plan(doc: Map, instance: Instance, file: str) -> Plan:
     index = {h: builder.net.transition(tid) for h, tid in transition_ids.items()}
     builder.choice_points = [_spec(r, place_ids, index) for r in c.choices]
     builder.meta = _meta(doc, c, instance, vocabulary, place_ids)
-    _weave_rules(doc, builder, base)
+    _weave_rules(doc, builder, base, vocabulary)
     plan = builder.build()
     plan.warnings.extend(choice_runout_warnings(plan))
     return plan
@@ -305,8 +329,9 @@ def _state(node: yaml.Node | None, c: Compiler, place_ids: dict[int, str]) -> di
     return state
 
 
-def _weave_rules(doc: Map, builder: PlanBuilder, base: Path) -> None:
-    """Execution rules (`rules:` inline, `rules_file:` beside the plan), woven into the net."""
+def _weave_rules(doc: Map, builder: PlanBuilder, base: Path, vocabulary: Vocabulary) -> None:
+    """Execution rules (`rules:` inline, `rules_file:` beside the plan), checked against the
+    plan's declarations like its steps, then woven into the net."""
     inline, file_node = doc.get("rules"), doc.get("rules_file")
     if inline is None and file_node is None:
         return
@@ -332,4 +357,5 @@ def _weave_rules(doc: Map, builder: PlanBuilder, base: Path) -> None:
         if parse_file is None:
             raise fail("`rules_file:` needs pnpy.exec_rules.parse_rules_file, which is not available", file_node)
         rules.extend(parse_file(path))
+    check_rules(rules, vocabulary)
     weave(builder, rules)

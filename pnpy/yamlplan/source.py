@@ -1,15 +1,18 @@
 """From bytes to a checked YAML node tree, safely.
 
 Only `yaml.SafeLoader`'s composer runs: it builds nodes and never constructs Python objects,
-so loading a plan runs no code. Every node's mark carries the source name, so errors from
-data files point into those files. The tree is checked once for what the compiler never
-wants to see: custom tags (`!x`, also the trap of an unquoted `!cond` guard), merge keys,
-recursive aliases, and alias bombs (a tree that expands past a node budget).
+so loading a plan runs no code (libyaml's composer when PyYAML has it: fast, and it does not
+recurse in Python). Every node's mark carries the source name, so errors from data files point
+into those files. The tree is checked once for what the compiler never wants to see: custom
+tags (`!x`, also the trap of an unquoted `!cond` guard), merge keys, recursive aliases, nesting
+deeper than MAX_DEPTH, and alias bombs (a tree that expands past a node or a text budget).
 """
 
 from __future__ import annotations
 
+import io
 from pathlib import Path
+from typing import Iterator
 
 import yaml
 
@@ -22,6 +25,13 @@ CORE_TAGS = frozenset(STANDARD_TAG + t for t in ("str", "int", "float", "bool", 
 MAX_NODES = 200_000
 """Nodes a document may expand to (aliases counted each time they are used)."""
 MAX_FILE_BYTES = 16 * 1024 * 1024
+MAX_EXPANDED_CHARS = 16 * 1024 * 1024
+"""Characters of scalar text a document may expand to (aliases counted each time): no more
+than a plan file may hold, so aliases cannot make a plan bigger than a file could."""
+MAX_DEPTH = 200
+"""How deep lists and mappings may nest; the compiler recurses on them."""
+
+_Loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
 
 def parse_yaml(data: bytes, source: str) -> yaml.Node | None:
@@ -32,19 +42,51 @@ def parse_yaml(data: bytes, source: str) -> yaml.Node | None:
         line = data[: exc.start].count(b"\n") + 1
         col = exc.start - (data.rfind(b"\n", 0, exc.start) + 1) + 1
         raise PlanError("not UTF-8 text", Location(source, line, col)) from None
-    loader = yaml.SafeLoader(text)
-    loader.name = source
     try:
-        node = loader.get_single_node()
-    except yaml.MarkedYAMLError as exc:
-        raise _syntax_error(exc, source) from None
+        node = _compose(_Loader, text, source)
     except yaml.YAMLError as exc:
-        raise _reader_error(exc, text, source) from None
-    finally:
-        loader.dispose()
+        raise _error(_python_error(text, source) or exc, text, source) from None
+    except RecursionError:
+        raise PlanError(f"YAML nests deeper than {MAX_DEPTH} levels", Location(source)) from None
     if node is not None:
         check_tree(node)
     return node
+
+
+def _compose(loader_class: type, text: str, source: str) -> yaml.Node | None:
+    """One composer run; the constructor already reads and checks characters, so the caller
+    catches errors around all of it."""
+    loader = loader_class(_named(text, source))
+    try:
+        return loader.get_single_node()
+    finally:
+        loader.dispose()
+
+
+def _python_error(text: str, source: str) -> yaml.YAMLError | None:
+    """PyYAML's own wording of an error libyaml found (clearer, and the one the docs show)."""
+    if _Loader is yaml.SafeLoader:
+        return None
+    try:
+        _compose(yaml.SafeLoader, text, source)
+    except yaml.YAMLError as exc:
+        return exc
+    except RecursionError:
+        return None
+    return None
+
+
+def _error(exc: yaml.YAMLError, text: str, source: str) -> PlanError:
+    if isinstance(exc, yaml.MarkedYAMLError):
+        return _syntax_error(exc, source)
+    return _reader_error(exc, text, source)
+
+
+def _named(text: str, source: str) -> io.StringIO:
+    """The text as a stream named `source`: both composers take the marks' name from it."""
+    stream = io.StringIO(text)
+    stream.name = source  # type: ignore[misc]
+    return stream
 
 
 def read_data_file(path: Path, shown: str, where: yaml.Node) -> yaml.Node:
@@ -78,36 +120,53 @@ def _reader_error(exc: yaml.YAMLError, text: str, source: str) -> PlanError:
         return PlanError(f"YAML error: {exc}", Location(source))
     line = text.count("\n", 0, position) + 1
     col = position - (text.rfind("\n", 0, position) + 1) + 1
-    return PlanError("YAML error: characters that YAML does not allow", Location(source, line, col))
+    character = getattr(exc, "character", None)
+    code = character if isinstance(character, int) else ord(character) if isinstance(character, str) and character else None
+    what = f"the character U+{code:04X}" if code is not None else "characters"
+    return PlanError(f"YAML error: {what} is not allowed in YAML (control characters, U+FFFE, U+FFFF)", Location(source, line, col))
 
 
 def check_tree(root: yaml.Node) -> None:
-    """Refuse custom tags, merge keys, recursive aliases and trees past MAX_NODES."""
-    budget = [MAX_NODES]
-    _check(root, set(), budget)
+    """Refuse custom tags, merge keys, recursive aliases, deep nesting and trees past the
+    node and text budgets (MAX_NODES, MAX_EXPANDED_CHARS)."""
+    nodes, chars = 0, 0
+    for node, depth in _walk(root):
+        nodes += 1
+        if nodes > MAX_NODES:
+            raise fail(f"the document expands to more than {MAX_NODES} nodes (aliases?)", node)
+        if depth > MAX_DEPTH and not isinstance(node, yaml.ScalarNode):
+            raise fail(f"steps and values nest deeper than {MAX_DEPTH} levels", node)
+        if node.tag not in CORE_TAGS and node.tag != STANDARD_TAG + "merge":
+            raise fail(_tag_message(node), node)
+        if isinstance(node, yaml.ScalarNode):
+            chars += len(node.value)
+            if chars > MAX_EXPANDED_CHARS:
+                raise fail(f"the document expands to more than {MAX_EXPANDED_CHARS >> 20} MiB of text (aliases?)", node)
+        elif isinstance(node, yaml.MappingNode):
+            for key, _ in node.value:
+                if key.tag == STANDARD_TAG + "merge":
+                    raise fail("YAML merge keys (<<) are not supported; use `define:` and `use:`", key)
 
 
-def _check(node: yaml.Node, ancestors: set[int], budget: list[int]) -> None:
-    budget[0] -= 1
-    if budget[0] < 0:
-        raise fail(f"the document expands to more than {MAX_NODES} nodes (aliases?)", node)
-    if node.tag not in CORE_TAGS and node.tag != STANDARD_TAG + "merge":
-        raise fail(_tag_message(node), node)
-    if isinstance(node, yaml.ScalarNode):
-        return
-    if id(node) in ancestors:
-        raise fail("a YAML alias refers to a node that contains it", node)
-    ancestors.add(id(node))
-    if isinstance(node, yaml.MappingNode):
-        for key, value in node.value:
-            if key.tag == STANDARD_TAG + "merge":
-                raise fail("YAML merge keys (<<) are not supported; use `define:` and `use:`", key)
-            _check(key, ancestors, budget)
-            _check(value, ancestors, budget)
-    else:
-        for item in node.value:
-            _check(item, ancestors, budget)
-    ancestors.discard(id(node))
+def _walk(root: yaml.Node) -> Iterator[tuple[yaml.Node, int]]:
+    """Every node with its depth, aliases followed each time they are used, without
+    recursion; a node inside itself (a recursive alias) is an error."""
+    inside: set[int] = set()
+    stack: list[tuple[yaml.Node, int, bool]] = [(root, 1, False)]
+    while stack:
+        node, depth, leaving = stack.pop()
+        if leaving:
+            inside.discard(id(node))
+            continue
+        yield node, depth
+        if isinstance(node, yaml.ScalarNode):
+            continue
+        if id(node) in inside:
+            raise fail("a YAML alias refers to a node that contains it", node)
+        inside.add(id(node))
+        stack.append((node, depth, True))
+        children = [n for pair in node.value for n in pair] if isinstance(node, yaml.MappingNode) else node.value
+        stack.extend((child, depth + 1, False) for child in reversed(children))
 
 
 def _tag_message(node: yaml.Node) -> str:

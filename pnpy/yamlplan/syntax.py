@@ -65,6 +65,8 @@ LEARNING_KEYS = ("actions", "features", "initial", "horizon")
 """`learning:`: the MDP vocabulary (A), the visited flags that are state features, the
 previous action of an episode's first state, and a horizon override."""
 DEFAULT_KEYS = ("if", "then", "else", "cases")
+UNHANDLED_FAILURE = ("fail", "wait")
+"""`unhandled_failure:` an action failure nothing handles ends the plan (`fail`) or waits."""
 
 BUILTIN_ACTIONS = ("wait",)
 """Actions the language itself uses (`wait:` runs `wait_<seconds>`): never undeclared."""
@@ -74,6 +76,8 @@ RESERVED_NAMES = frozenset({"goal", "fail", "init"})
 CALL_WORDS = frozenset(CALL_KINDS) | {"interr", "res"}
 """Words that are calls in a transition label, so they cannot name an option."""
 
+MAX_NAME_LENGTH = 255
+"""The longest executable name: it also names a sub-plan file, and file names stop at 255."""
 EXECUTABLE = re.compile(r"[A-Za-z][A-Za-z0-9_\-+@#]*")
 """An executable name: a guard atom without dots, so `X.finished` stays internal."""
 PARAM_WORD = re.compile(r"[A-Za-z0-9_\-+@]+")
@@ -81,6 +85,13 @@ PARAM_WORD = re.compile(r"[A-Za-z0-9_\-+@]+")
 NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_\-]*")
 """Labels, choice points, options, outcomes, instances, variables in `${...}`."""
 VARIABLE = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
+
+
+def clip(word: str, width: int = 40) -> str:
+    """A word for a message: quoted, and cut in the middle when it is long."""
+    if len(word) <= width:
+        return repr(word)
+    return repr(word[: width // 2] + "…" + word[-(width // 2) :]) + f" ({len(word)} characters)"
 
 
 def is_name(word: str) -> bool:
