@@ -258,9 +258,10 @@ def cmd_dry_run(args: argparse.Namespace) -> int:
     from pnpy.loader import load_plan
 
     durations = {k: v[-1] for k, v in _key_values(args.duration, "--duration", _positive_int).items()}
+    failures = {k: v[-1] for k, v in _key_values(args.fail, "--fail", _positive_int).items()}
     windows = _key_values(args.condition, "--condition", parse_window)
     plan = load_plan(args.plan)
-    record = dry_run(plan, args.steps, durations, windows, strict=args.strict)
+    record = dry_run(plan, args.steps, durations, windows, strict=args.strict, failures=failures)
     if args.trace == "jsonl":
         write_jsonl(record, sys.stdout)
     else:
@@ -280,6 +281,9 @@ def print_dry_run(plan, record) -> None:
         print(f"still running after {record.last_step} steps")
     else:
         extra = f" (outcome {record.outcome})" if record.outcome and record.outcome != record.result else ""
+        if record.failure is not None:
+            action, reason = record.failure
+            extra += f": {action} failed" + (f" ({reason})" if reason else "") + " and nothing handles it"
         print(f"{record.result} at step {record.last_step}{extra}")
 
 
@@ -330,9 +334,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("plan")
     p.add_argument("--steps", type=int, default=50)
     p.add_argument("--duration", action="append", default=[], metavar="NAME=N", help="steps executable NAME takes (default 2)")
+    p.add_argument("--fail", action="append", default=[], metavar="NAME=N", help="executable NAME fails after N steps")
     p.add_argument("--condition", action="append", default=[], metavar="ATOM=FROM-TO", help="atom true in steps FROM..TO")
     p.add_argument("--trace", choices=["jsonl", "text"], default="text", help="jsonl: one JSON object per call")
-    p.add_argument("--strict", action="store_true", help="upstream goal/fail rule (all goal places exactly marked)")
+    p.add_argument(
+        "--strict",
+        action="store_true",
+        help="upstream PNP: goal/fail rule (all goal places exactly marked), an interrupt before the"
+        " action's own end, actions left at the end not reported",
+    )
     p.set_defaults(func=cmd_dry_run)
 
     for module in PLUGIN_COMMANDS:

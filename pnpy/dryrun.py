@@ -1,7 +1,7 @@
-"""Dry runs: a plan executed with scripted actions and scripted conditions (SEMANTICS.md §9).
+"""Dry runs: a plan executed with scripted actions and scripted conditions (docs/semantics.md, "Dry runs").
 
-Every executable finishes after a number of steps (2 unless given), every atom is false
-except inside the step windows given for it. The result is the list of calls made per step
+Every executable finishes after a number of steps (2 unless given), or fails after them when
+asked to, every atom is false except inside the step windows given for it. The result is the list of calls made per step
 and whether the plan reached its goal, failed, or was still running.
 """
 
@@ -59,6 +59,8 @@ class DryRunRecord:
     result: str = "running"
     outcome: str | None = None
     last_step: int = 0
+    failure: tuple[str, str | None] | None = None
+    """(action, reason) when an unhandled action failure ended the plan."""
 
     def on_event(self, event: object) -> None:
         if isinstance(event, ActionEvent) and not event.subplan and event.kind in TRACE_EVENTS:
@@ -66,6 +68,8 @@ class DryRunRecord:
         elif isinstance(event, PlanEnded) and "/" not in event.plan:
             self.result = event.result
             self.outcome = event.outcome
+            if event.action is not None:
+                self.failure = (event.action, event.reason)
 
     def normal_form(self) -> dict:
         """The form of `traces/cases.json`: sorted [event, action] pairs per step, result."""
@@ -83,12 +87,14 @@ def dry_run(
     strict: bool = False,
     default_duration: int = 2,
     observers: tuple = (),
+    failures: dict[str, int] | None = None,
 ) -> DryRunRecord:
-    """Run `plan` for at most `steps` steps with scripted actions and conditions."""
+    """Run `plan` for at most `steps` steps with scripted actions and conditions; actions in
+    `failures` fail after that many steps."""
     record = DryRunRecord()
     executor = Executor(
         plan,
-        scripted_factory(durations or {}, default_duration),
+        scripted_factory(durations or {}, default_duration, failures),
         WindowConditions(conditions or {}),
         strict=strict,
         observers=[record, *observers],
@@ -99,7 +105,10 @@ def dry_run(
 
 
 def write_jsonl(record: DryRunRecord, out: IO[str]) -> None:
-    """One JSON object per call, then the result line (the §9 contract)."""
+    """One JSON object per call, then the result line (docs/semantics.md, "Dry runs")."""
     for step, kind, action in record.events:
         out.write(json.dumps({"step": step, "event": kind, "action": action}) + "\n")
-    out.write(json.dumps({"step": record.last_step, "result": record.result}) + "\n")
+    last: dict[str, object] = {"step": record.last_step, "result": record.result}
+    if record.failure is not None:
+        last.update(outcome=record.outcome, action=record.failure[0], reason=record.failure[1])
+    out.write(json.dumps(last) + "\n")

@@ -40,11 +40,14 @@ ExecutableFactory = Callable[[str, int], Executable]
 
 
 class ScriptedExecutable:
-    """A fake action that finishes after a fixed number of steps (the dry-run model)."""
+    """A fake action that finishes after a fixed number of steps (the dry-run model), or
+    fails after them when `fails` (reason `scripted`)."""
 
-    def __init__(self, name: str, duration: int = 2) -> None:
+    def __init__(self, name: str, duration: int = 2, fails: bool = False) -> None:
         self.name = name
         self.duration = duration
+        self.fails = fails
+        self.reason = "scripted" if fails else None
         self.steps = 0
         self._done = False
 
@@ -70,17 +73,23 @@ class ScriptedExecutable:
 
     @property
     def finished(self) -> bool:
-        return self.steps >= self.duration
+        return not self.fails and self.steps >= self.duration
 
     @property
     def failed(self) -> bool:
-        return False
+        return self.fails and self.steps >= self.duration
 
 
-def scripted_factory(durations: dict[str, int], default: int = 2) -> ExecutableFactory:
-    """A factory of ScriptedExecutables with per-name durations."""
+def scripted_factory(
+    durations: dict[str, int], default: int = 2, failures: dict[str, int] | None = None
+) -> ExecutableFactory:
+    """A factory of ScriptedExecutables with per-name durations; a name in `failures` fails
+    after that many steps instead of finishing."""
+    failing = failures or {}
 
     def make(name: str, place: int) -> Executable:
+        if name in failing:
+            return ScriptedExecutable(name, failing[name], fails=True)
         return ScriptedExecutable(name, durations.get(name, default))
 
     return make

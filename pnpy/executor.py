@@ -1,4 +1,4 @@
-"""The executor: PNP's step semantics (SEMANTICS.md §4–6) over a loaded `Plan`.
+"""The executor: PNP's step semantics (docs/semantics.md) over a loaded `Plan`.
 
 One `step()`:
 1. every executable whose action place holds a token is stepped once (a running sub-plan
@@ -9,8 +9,12 @@ One `step()`:
    first; where several compete for the same tokens, the choice policy says which goes first;
 4. firing consumes and produces tokens, then makes the calls (explicit ones in label order,
    then the implicit ones).
-After the firing phase the goal is tested, then fail. When the plan ends, executables still
-running are ended.
+After the firing phase the goal is tested, then fail, then unhandled failures: an action that
+has failed and that no transition of the net can take as a failure (no `X.fail` call, no
+`X.failed` guard on its place) ends the plan as a fail with outcome `failed`, unless the plan
+waits (`unhandled_failure: wait`). When the plan ends, executables still running are stopped:
+interrupted and reported as `interrupt` (strict mode: not reported, as upstream).
+See docs/semantics.md.
 """
 
 from __future__ import annotations
@@ -23,6 +27,10 @@ from pnpy.petri.net import TokenGame
 from pnpy.plan import Plan, PlanTransition
 
 RUNNING, GOAL, FAIL = "running", "goal", "fail"
+FAILED_OUTCOME = "failed"
+"""The outcome of a plan ended by an action failure that nothing in the net handles."""
+UNHANDLED_FAILURE_MODES = ("fail", "wait")
+"""What an unhandled action failure does: end the plan (default), or leave it waiting."""
 
 
 class ConditionSource(Protocol):
@@ -71,6 +79,10 @@ class PlanEnded:
     plan: str
     result: str
     outcome: str | None
+    action: str | None = None
+    """For outcome `failed`: the action whose failure nothing handled."""
+    reason: str | None = None
+    """For outcome `failed`: why the action failed, when it says."""
 
 
 class Observer(Protocol):
@@ -117,6 +129,7 @@ class Executor:
         strict: bool = False,
         observers: Iterable[Observer] = (),
         path: str | None = None,
+        unhandled_failure: str | None = None,
     ) -> None:
         self.plan = plan
         self.factory = factory
@@ -135,6 +148,13 @@ class Executor:
         self._guards = [t.guard.compile() for t in plan.transitions]
         self._lookups = [self._make_lookup(t) for t in plan.transitions]
         self._inputs = [frozenset(p for p, _ in plan.net.inputs(t.index)) for t in plan.transitions]
+        self.unhandled_failure = unhandled_failure or plan.meta.get("unhandled_failure") or "fail"
+        if self.unhandled_failure not in UNHANDLED_FAILURE_MODES:
+            raise ValueError(f"unhandled_failure must be one of {UNHANDLED_FAILURE_MODES}, got {self.unhandled_failure!r}")
+        self._fail_handled = failure_handled_places(plan)
+        self._stop_calls = [_stopped_places(t) for t in plan.transitions]
+        self.failure: tuple[str, str | None] | None = None
+        """(action, reason) when the plan ended because of an unhandled action failure."""
 
     # -- public ---------------------------------------------------------------------------
 
@@ -149,6 +169,7 @@ class Executor:
         self.step_count = 0
         self.status = RUNNING
         self.outcome = None
+        self.failure = None
 
     def run(self, max_steps: int) -> str:
         """Step until the plan ends or `max_steps` steps have run; returns the status."""
@@ -172,14 +193,17 @@ class Executor:
         self._fire(self._fireable())
         self._release_unmarked()
         self._check_end()
+        if self.status == RUNNING and self.unhandled_failure == "fail":
+            self._check_unhandled_failures()
         return self.status
 
-    def end_all(self, kind: str = "end") -> None:
-        """End (or interrupt) every running executable, e.g. when the plan ends or stops."""
+    def end_all(self, kind: str = "end", report: str | None = None) -> None:
+        """End (or interrupt) every running executable, e.g. when the plan ends or stops;
+        each is reported as `report` (default: `kind`)."""
         for place in list(self.running):
             ex = self.running.pop(place)
             self._call(ex, kind)
-            self._emit_action(kind, ex.name, place)
+            self._emit_action(report or kind, ex.name, place)
         self.suspended.clear()
 
     def stop(self, outcome: str = "stopped") -> None:
@@ -245,6 +269,8 @@ class Executor:
         for group in groups:
             if len(group) > 1:
                 group.sort()
+                if self.strict:
+                    group = self._interrupts_first(group)
                 pick = self.policy.choose(Choice(self, self.step_count, tuple(group)))
                 if pick not in group:
                     raise ValueError(f"choice policy {self.policy.name!r} picked {pick}, not a candidate of {group}")
@@ -253,6 +279,15 @@ class Executor:
                 group.insert(0, pick)
             ordered.extend(group)
         return ordered
+
+    def _interrupts_first(self, group: list[int]) -> list[int]:
+        """Upstream's order when an action's end and an interrupt of it can fire in the same
+        step (a timer ending as the action ends): the interrupt goes first."""
+        ends = {p for t in group for p in self._stop_calls[t][0]}
+        if not ends:
+            return group
+        first = [t for t in group if self._stop_calls[t][1] & ends]
+        return first + [t for t in group if t not in first] if first else group
 
     def _release_unmarked(self) -> None:
         """Interrupt executables whose action place lost its token without a call on them
@@ -277,8 +312,40 @@ class Executor:
         place = goal if goal is not None else fail
         self.status = GOAL if goal is not None else FAIL
         self.outcome = plan.places[place].outcome or self.status
-        self.end_all()
+        self._stop_leftovers()
         self._emit(PlanEnded(self.step_count, self.path, self.status, self.outcome))
+
+    def _stop_leftovers(self) -> None:
+        """Stop the actions still running when the plan ends: they did not finish, so each
+        is interrupted (a robot goal is cancelled). Reported as `interrupt`; in strict mode as
+        `release`, which is not a trace event, because upstream reports nothing for them."""
+        self.end_all("interrupt", "release" if self.strict else "interrupt")
+
+    def _check_unhandled_failures(self) -> None:
+        """End the plan as a fail when a marked action has failed and no transition of the
+        net could ever take its failure (PNP itself would wait forever)."""
+        marking = self.game.marking
+        handled = self._fail_handled
+        found = next(
+            (
+                (place, ex)
+                for place, ex in self.running.items()
+                if ex.failed and not ex.finished and marking[place] > 0 and place not in handled
+            ),
+            None,
+        )
+        if found is None:
+            return
+        place, ex = found
+        reason = getattr(ex, "reason", None)
+        self.failure = (ex.name, reason if isinstance(reason, str) else None)
+        self.status = FAIL
+        self.outcome = FAILED_OUTCOME
+        del self.running[place]
+        self._call(ex, "fail", place)  # acknowledged, as an `X.fail` transition would
+        self._emit_action("fail", ex.name, place)
+        self.end_all("interrupt")
+        self._emit(PlanEnded(self.step_count, self.path, FAIL, FAILED_OUTCOME, *self.failure))
 
     def _reached(self, targets: list[tuple[int, int]], marking: list[int]) -> int | None:
         """The place that ends the plan, or None. Default: any target at its count; strict:
@@ -394,6 +461,29 @@ class Executor:
             self._emit(ActionEvent(self.step_count, kind, action, place, self.path, subplan=sub))
 
 
+def failure_handled_places(plan: Plan) -> frozenset[int]:
+    """Action places whose failure some transition can take: it consumes the place and calls
+    `X.fail` on it, or its guard reads `X.failed` of it (`on_fail:`, failure rules, `X.fail`)."""
+    net = plan.net
+    handled: set[int] = set()
+    for t in plan.transitions:
+        inputs = {p for p, _ in net.inputs(t.index)}
+        for call in t.calls:
+            if call.kind == "fail":
+                handled.update(inputs.intersection(call.places))
+        for condition, places in t.internal.values():
+            if condition == "failed":
+                handled.update(inputs.intersection(places))
+    return frozenset(handled)
+
+
+def _stopped_places(t: PlanTransition) -> tuple[frozenset[int], frozenset[int]]:
+    """(places t ends, places t interrupts) through its calls."""
+    ends = frozenset(p for c in t.calls if c.kind == "end" for p in c.places)
+    interrupts = frozenset(p for c in t.calls if c.kind == "interrupt" for p in c.places)
+    return ends, interrupts
+
+
 class FailedExecutable:
     """Stands in an action place whose executable could not be made: it has failed."""
 
@@ -418,7 +508,7 @@ class FailedExecutable:
 
 
 class SubPlanExecutable:
-    """A sub-plan running in its parent's action place (SEMANTICS.md §6)."""
+    """A sub-plan running in its parent's action place (docs/semantics.md, "Sub-plans")."""
 
     def __init__(self, parent: Executor, name: str, plan: Plan) -> None:
         self.name = name

@@ -5,13 +5,17 @@ ROS bridge share. Each iteration: ``executor.step()``, the monitors' end of step
 ``clock.tick()`` (a sleep to the next 1/rate boundary on a wall clock, a jump of ``dt`` on a
 virtual one). The loop stops when the plan reaches a goal or fail place, or when it is stopped:
 
-* ``interrupted`` -- ``stop`` was set, or Ctrl-C (with ``handle_sigint``): running actions are
-  interrupted, monitors record the end, the caller exits (``pnpy run``: 130); a second Ctrl-C
-  raises `KeyboardInterrupt` at once;
+* ``interrupted`` -- Ctrl-C (with ``handle_sigint``): running actions are interrupted, monitors
+  record the end, the caller exits (``pnpy run``: 130); a second Ctrl-C raises
+  `KeyboardInterrupt` at once;
+* ``stopped`` -- ``request_stop()`` from outside (a ROS stop request): the same, but it is a
+  fail outcome like any other (exit 3), not an interruption of the program;
 * ``time-limit`` -- ``max_seconds`` of clock time passed (``step-limit``: ``max_steps``);
 * ``deadlock`` -- no action runs and no transition has the tokens to fire: nothing can change.
 
-A stop ends the plan as a fail with that outcome (`Executor.stop`). Actions left paused are
+A stop ends the plan as a fail with that outcome (`Executor.stop`). An action failure that the
+plan does not handle ends it too, as a fail with outcome ``failed`` (``RunResult.failure``
+says which action and why; see docs/semantics.md). Actions left paused are
 ended (``on_stop("stopped")``) so they release what they hold. Sinks are not closed here: the
 caller opened them and closes them (``Monitors.close``), after reading what it needs.
 """
@@ -37,7 +41,7 @@ __all__ = ["RunResult", "Runner", "run_plan"]
 
 log = logging.getLogger("pnpy.runner")
 
-INTERRUPTED, TIME_LIMIT, STEP_LIMIT, DEADLOCK = "interrupted", "time-limit", "step-limit", "deadlock"
+INTERRUPTED, STOPPED, TIME_LIMIT, STEP_LIMIT, DEADLOCK = "interrupted", "stopped", "time-limit", "step-limit", "deadlock"
 
 
 @dataclass(frozen=True)
@@ -52,7 +56,9 @@ class RunResult:
     started_at: float
     ended_at: float
     stopped: str | None = None
-    """None when the plan ended by itself; else interrupted | time-limit | step-limit | deadlock."""
+    """None when the plan ended by itself; else interrupted | stopped | time-limit | step-limit | deadlock."""
+    failure: tuple[str, str | None] | None = None
+    """(action, reason) when an action failure the plan does not handle ended it (outcome ``failed``)."""
 
     @property
     def reached_goal(self) -> bool:
@@ -102,13 +108,18 @@ class Runner:
         )
         self.monitors.attach(self.executor)
         self.stop_event = threading.Event()
+        self.stop_reason = INTERRUPTED
 
     def _track(self, inst: BoundAction) -> None:
         self._instances = [i for i in self._instances if not i.life.terminal]
         self._instances.append(inst)
 
-    def request_stop(self) -> None:
-        """Ask the loop to stop before its next step (thread-safe)."""
+    def request_stop(self, reason: str = STOPPED) -> None:
+        """Ask the loop to stop before its next step (thread-safe); `reason` is the run's
+        ``stopped`` and outcome: ``stopped`` for a request from outside, ``interrupted`` for
+        Ctrl-C."""
+        if not self.stop_event.is_set():
+            self.stop_reason = reason
         self.stop_event.set()
         self.clock.wake()
 
@@ -127,7 +138,7 @@ class Runner:
             hub.start()
             while ex.status == RUNNING:
                 if self.stop_event.is_set():
-                    stopped = INTERRUPTED
+                    stopped = self.stop_reason
                 elif max_seconds is not None and clock.now() - t0 >= max_seconds:
                     stopped = TIME_LIMIT
                 elif max_steps is not None and ex.step_count >= max_steps:
@@ -153,7 +164,7 @@ class Runner:
             if restore is not None:
                 restore()
             self._dispose()
-        return RunResult(ex.status, ex.outcome, ex.step_count, t0, clock.now(), stopped)
+        return RunResult(ex.status, ex.outcome, ex.step_count, t0, clock.now(), stopped, ex.failure)
 
     def _dispose(self) -> None:
         """End the instances the executor dropped while paused (a stop interrupts, never ends)."""
@@ -169,7 +180,7 @@ class Runner:
         def on_sigint(signum: int, frame: Any) -> None:
             if self.stop_event.is_set():
                 raise KeyboardInterrupt  # second Ctrl-C: stop now, wherever we are
-            self.request_stop()
+            self.request_stop(INTERRUPTED)
 
         signal.signal(signal.SIGINT, on_sigint)
 

@@ -3,8 +3,9 @@
     pnpy run PLAN --actions BINDINGS [--rate HZ] [--virtual-clock] [--log FILE.jsonl]
              [--max-seconds S] [--store FILE.sqlite] [--quiet] [--transitions]
 
-Exit status: 0 the plan reached a goal; 3 it ended in a fail place or was stopped by
-``--max-seconds`` or a deadlock (the outcome is printed); 1 the plan or the bindings are wrong
+Exit status: 0 the plan reached a goal; 3 it ended in a fail place, an action failed and the
+plan does not handle it (outcome ``failed``), or it was stopped by ``--max-seconds`` or a
+deadlock (the outcome is printed); 1 the plan or the bindings are wrong
 (one ``file:line:col: message`` line); 2 bad usage; 130 Ctrl-C (running actions are interrupted,
 the log and the store are written first).
 """
@@ -129,7 +130,11 @@ def cmd_run(args: argparse.Namespace) -> int:
     if result.reached_goal:
         print(f"goal reached: {result.outcome} ({took})")
         return EXIT_OK
-    print(f"plan failed: outcome {result.outcome} ({took})")
+    why = ""
+    if result.failure is not None:
+        action, reason = result.failure
+        why = f": {action} failed" + (f" ({reason})" if reason else "") + " and the plan does not handle it"
+    print(f"plan failed: outcome {result.outcome}{why} ({took})")
     return EXIT_PLAN_FAILED
 
 

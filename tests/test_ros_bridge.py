@@ -221,6 +221,17 @@ def test_aborted_rejected_timed_out_and_failed_calls_fail_with_their_reason(ros:
     assert {"server": "screen", "data": "hello!"} in [{k: v for k, v in e.items() if k != "t"} for e in seen]
 
 
+def test_an_aborted_goal_nothing_handles_ends_the_run(ros: Ros) -> None:
+    bindings = ros.bindings("unhandled.ros.yaml", FAILURE_BINDINGS)
+    log = ros.tmp / "unhandled.jsonl"
+    r = run_pnpy(ros, *plan_args(PLANS / "unhandled.yaml", bindings, log, "pnpy_unhandled"))
+    assert r.returncode == 3, r.stdout + r.stderr
+    assert "plan failed: outcome failed" in r.stdout
+    events = read_log(log)
+    assert ended(events)["fibAbort"]["reason"] == "aborted" and "screenOn" not in ended(events)
+    assert events[-1]["event"] == "run_ended" and events[-1]["outcome"] == "failed"
+
+
 DIE_BINDINGS = """\
 ros:
   server_timeout: 20
@@ -319,7 +330,7 @@ def test_plans_start_by_name_and_a_stop_request_cancels_the_running_goal(ros: Ro
             assert answer.success, answer.message
             observer.wait_for(lambda: cancels() == goals(), 20, "the server to see the cancel")
             outcome = observer.wait_for(lambda: observer.outcomes, 20, "the outcome")[-1]
-            assert (outcome["plan"], outcome["result"], outcome["outcome"]) == ("hang", "fail", "interrupted")
+            assert (outcome["plan"], outcome["result"], outcome["outcome"]) == ("hang", "fail", "stopped")
             observer.wait_for(
                 observer.event("cancel_answered", action="fibHang", accepted=True), 20, "the cancel's answer"
             )
@@ -332,6 +343,25 @@ def test_plans_start_by_name_and_a_stop_request_cancels_the_running_goal(ros: Ro
             observer.wait_for(lambda: len(observer.outcomes) > ended, 20, "the second outcome")
             node.send_signal(signal.SIGINT)
             assert node.wait(20) == 0
+    finally:
+        observer.close()
+
+
+def test_a_stop_request_ends_ros_run_with_exit_3(ros: Ros) -> None:
+    """A stop request is a fail outcome (3), as the exit table says; 130 is for SIGINT only."""
+    from ros_helpers.observer import Observer
+
+    bindings = ros.bindings("hang3.ros.yaml", HANG_BINDINGS)
+    observer = Observer(ros.domain, "pnpy_stop3")
+    log = ros.tmp / "stop3.jsonl"
+    sent = sum(1 for e in ros.recorded() if e.get("goal") == 101)
+    try:
+        args = [PY, "-m", "pnpy.cli", "ros", "run", *plan_args(PLANS / "hang.yaml", bindings, log, "pnpy_stop3")]
+        with spawn(args, ros.env, ros.tmp / "stop3.log", ready=False) as proc:
+            observer.wait_for(lambda: sum(1 for e in ros.recorded() if e.get("goal") == 101) > sent, 40, "the goal")
+            assert observer.call_stop().success
+            assert proc.wait(30) == 3
+        assert read_log(log)[-1]["outcome"] == "stopped"
     finally:
         observer.close()
 

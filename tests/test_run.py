@@ -122,7 +122,7 @@ def test_request_stop_interrupts_and_then_ends_running_actions():
     runner = Runner(load_plan(FIXTURES / "one_action.pnml"), Bindings.of({"act": StopsTheRun}), VirtualClock(dt=0.1))
     StopsTheRun.runner = runner
     result = runner.run(max_seconds=60)
-    assert (result.result, result.outcome, result.interrupted) == ("fail", "interrupted", True)
+    assert (result.result, result.outcome, result.stopped, result.interrupted) == ("fail", "stopped", "stopped", False)
     assert log == ["interrupt", "stop:stopped"]
 
 

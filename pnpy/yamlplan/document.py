@@ -272,10 +272,20 @@ def _meta(doc: Map, c: Compiler, instance: Instance, v: Vocabulary, place_ids: d
         meta["parameters"] = {k: construct(n) for k, n in instance.values.items()}
     if c.subplan_files:
         meta["subplan_files"] = dict(c.subplan_files)
+    if doc.get("unhandled_failure") is not None:
+        meta["unhandled_failure"] = _unhandled_failure(doc["unhandled_failure"])
     meta["state"] = _state(doc.get("state"), c, place_ids)
     if doc.get("learning") is not None and not is_null(doc["learning"]):
         meta["learning"] = _learning(doc["learning"], meta["state"])
     return meta
+
+
+def _unhandled_failure(node: yaml.Node) -> str:
+    """`unhandled_failure: fail | wait` (docs/semantics.md, "Failed actions")."""
+    word = text(node, "`unhandled_failure:`")
+    if word not in UNHANDLED_FAILURE:
+        raise fail(f"`unhandled_failure:` is {' or '.join(UNHANDLED_FAILURE)}, not {word!r}", node)
+    return word
 
 
 def _learning(node: yaml.Node, state: dict[str, Any]) -> dict[str, Any]:

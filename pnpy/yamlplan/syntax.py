@@ -25,6 +25,7 @@ TOP_LEVEL_KEYS = (
     "raw",
     "rules",
     "rules_file",
+    "unhandled_failure",
 )
 TEMPLATE_KEYS = ("data", "parameters", "instances", "define")
 """Top-level keys read before expansion: `${...}` is not substituted inside them."""
