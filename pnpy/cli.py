@@ -88,8 +88,11 @@ def plan_specs(path: Path) -> list[str]:
     return [str(path)]
 
 
-def validate_file(path: Path | str, vocabulary: set[str] | None, max_markings: int) -> list[Diagnostic]:
-    """All diagnostics of one plan (load errors included)."""
+def validate_file(
+    path: Path | str, vocabulary: set[str] | None, max_markings: int, verbose: bool = False
+) -> list[Diagnostic]:
+    """All diagnostics of one plan (load errors included); `verbose` adds the notes on every
+    conflict, action exits and declared choice points included."""
     from pnpy.analysis import analyse, reachability_warnings, trap_warnings
     from pnpy.loader import load_plan
 
@@ -103,7 +106,7 @@ def validate_file(path: Path | str, vocabulary: set[str] | None, max_markings: i
     for sub in plan.subplans.values():
         found.extend(sub.warnings)
     found.extend(trap_warnings(plan, vocabulary))
-    found.extend(reachability_warnings(analyse(plan, max_markings)))
+    found.extend(reachability_warnings(analyse(plan, max_markings), verbose))
     return list(dict.fromkeys(found))  # woven rules can repeat one finding at one place
 
 
@@ -115,10 +118,12 @@ def cmd_validate(args: argparse.Namespace) -> int:
     if not files:
         raise UsageError("no plan files found in " + ", ".join(args.plans))
     errors = 0
+    shown: set[Diagnostic] = set()  # a template's instances can share one finding
     for path in [spec for f in files for spec in plan_specs(f)]:
-        diags = validate_file(path, vocabulary, args.max_markings)
+        diags = validate_file(path, vocabulary, args.max_markings, args.verbose)
         for d in diags:
-            if d.severity == "error" or not args.quiet:
+            if (d.severity == "error" or not args.quiet) and d not in shown:
+                shown.add(d)
                 print(d)
         bad = sum(1 for d in diags if d.severity == "error")
         errors += bad
@@ -131,7 +136,14 @@ def cmd_validate(args: argparse.Namespace) -> int:
 
 
 def cmd_analyze(args: argparse.Namespace) -> int:
-    from pnpy.analysis import analyse, describe_marking, describe_place, describe_transition
+    from pnpy.analysis import (
+        analyse,
+        describe_marking,
+        describe_place,
+        describe_transition,
+        is_action_exit,
+        is_declared,
+    )
     from pnpy.loader import load_plan
 
     plan = load_plan(args.plan)
@@ -159,7 +171,8 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     print(f"choice points: {len(a.choice_points)}")
     for cp in a.choice_points:
         where = ", ".join(describe_place(plan, p) for p in cp.places)
-        print(f"  at {where} (in {cp.markings} markings):")
+        kind = " action exit" if is_action_exit(plan, cp) else " declared" if is_declared(plan, cp) else ""
+        print(f"  at {where} (in {cp.markings} markings){kind}:")
         for t in cp.candidates:
             tr = plan.transitions[t]
             guard = f" guard [{tr.guard_text}]" if tr.guard_text else ""
@@ -246,9 +259,10 @@ def cmd_dry_run(args: argparse.Namespace) -> int:
     from pnpy.loader import load_plan
 
     durations = {k: v[-1] for k, v in _key_values(args.duration, "--duration", _positive_int).items()}
+    failures = {k: v[-1] for k, v in _key_values(args.fail, "--fail", _positive_int).items()}
     windows = _key_values(args.condition, "--condition", parse_window)
     plan = load_plan(args.plan)
-    record = dry_run(plan, args.steps, durations, windows, strict=args.strict)
+    record = dry_run(plan, args.steps, durations, windows, strict=args.strict, failures=failures)
     if args.trace == "jsonl":
         write_jsonl(record, sys.stdout)
     else:
@@ -268,6 +282,9 @@ def print_dry_run(plan, record) -> None:
         print(f"still running after {record.last_step} steps")
     else:
         extra = f" (outcome {record.outcome})" if record.outcome and record.outcome != record.result else ""
+        if record.failure is not None:
+            action, reason = record.failure
+            extra += f": {action} failed" + (f" ({reason})" if reason else "") + " and nothing handles it"
         print(f"{record.result} at step {record.last_step}{extra}")
 
 
@@ -287,7 +304,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--conditions", help="comma-separated condition vocabulary: warn on guards over other atoms")
     p.add_argument("--max-markings", type=int, default=100_000, help="reachability bound (default 100000)")
     p.add_argument("-q", "--quiet", action="store_true", help="print errors only")
-    p.add_argument("-v", "--verbose", action="store_true", help="also list the files that are fine")
+    p.add_argument(
+        "-v",
+        "--verbose",
+        action="store_true",
+        help="also list the files that are fine, and note every conflict (an action's end against its"
+        " interrupts, declared choice points)",
+    )
     p.set_defaults(func=cmd_validate)
 
     p = sub.add_parser("analyze", aliases=["analyse"], help="reachability summary and choice points")
@@ -312,9 +335,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("plan")
     p.add_argument("--steps", type=int, default=50)
     p.add_argument("--duration", action="append", default=[], metavar="NAME=N", help="steps executable NAME takes (default 2)")
+    p.add_argument("--fail", action="append", default=[], metavar="NAME=N", help="executable NAME fails after N steps")
     p.add_argument("--condition", action="append", default=[], metavar="ATOM=FROM-TO", help="atom true in steps FROM..TO")
     p.add_argument("--trace", choices=["jsonl", "text"], default="text", help="jsonl: one JSON object per call")
-    p.add_argument("--strict", action="store_true", help="upstream goal/fail rule (all goal places exactly marked)")
+    p.add_argument(
+        "--strict",
+        action="store_true",
+        help="upstream PNP: goal/fail rule (all goal places exactly marked), an interrupt before the"
+        " action's own end, actions left at the end not reported",
+    )
     p.set_defaults(func=cmd_dry_run)
 
     for module in PLUGIN_COMMANDS:

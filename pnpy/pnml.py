@@ -1,4 +1,4 @@
-"""PNML in the PNP dialect: reading into a `Plan` and writing one back (SEMANTICS.md §1).
+"""PNML in the PNP dialect: reading into a `Plan` and writing one back (docs/semantics.md, "PNML").
 
 The reader is order-independent (arcs may come before their endpoints), reports every
 structural mistake with the line it sits on, keeps `graphics` positions, and reads the
@@ -34,7 +34,7 @@ def read_pnml(data: bytes, source: str, strict_calls: bool = True) -> Plan:
         raise PlanError("PNML document has no <net> element", _loc(source, root))
     nodes = list(_net_children(net))
     name = plan_name_from_path(source)
-    builder = PlanBuilder(name, source, strict_calls=strict_calls)
+    builder = PlanBuilder(name, source, strict_calls=strict_calls, any_names=True)
     for node in nodes:
         if node.tag == "comment":
             text = (node.findtext("text/value") or node.findtext("text") or "").strip()

@@ -25,6 +25,7 @@ TOP_LEVEL_KEYS = (
     "raw",
     "rules",
     "rules_file",
+    "unhandled_failure",
 )
 TEMPLATE_KEYS = ("data", "parameters", "instances", "define")
 """Top-level keys read before expansion: `${...}` is not substituted inside them."""
@@ -66,6 +67,8 @@ LEARNING_KEYS = ("actions", "features", "initial", "horizon", "reward", "choices
 conditions), the previous action of an episode's first state, a horizon override, the actions whose measured
 engagement is the reward, and the choice points the learner decides (default: all)."""
 DEFAULT_KEYS = ("if", "then", "else", "cases")
+UNHANDLED_FAILURE = ("fail", "wait")
+"""`unhandled_failure:` an action failure nothing handles ends the plan (`fail`) or waits."""
 
 BUILTIN_ACTIONS = ("wait",)
 """Actions the language itself uses (`wait:` runs `wait_<seconds>`): never undeclared."""
@@ -75,6 +78,8 @@ RESERVED_NAMES = frozenset({"goal", "fail", "init"})
 CALL_WORDS = frozenset(CALL_KINDS) | {"interr", "res"}
 """Words that are calls in a transition label, so they cannot name an option."""
 
+MAX_NAME_LENGTH = 255
+"""The longest executable name: it also names a sub-plan file, and file names stop at 255."""
 EXECUTABLE = re.compile(r"[A-Za-z][A-Za-z0-9_\-+@#]*")
 """An executable name: a guard atom without dots, so `X.finished` stays internal."""
 PARAM_WORD = re.compile(r"[A-Za-z0-9_\-+@]+")
@@ -82,6 +87,13 @@ PARAM_WORD = re.compile(r"[A-Za-z0-9_\-+@]+")
 NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_\-]*")
 """Labels, choice points, options, outcomes, instances, variables in `${...}`."""
 VARIABLE = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
+
+
+def clip(word: str, width: int = 40) -> str:
+    """A word for a message: quoted, and cut in the middle when it is long."""
+    if len(word) <= width:
+        return repr(word)
+    return repr(word[: width // 2] + "…" + word[-(width // 2) :]) + f" ({len(word)} characters)"
 
 
 def is_name(word: str) -> bool:
