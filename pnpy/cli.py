@@ -12,9 +12,9 @@ import json
 import os
 import sys
 from pathlib import Path
-from typing import Callable, Sequence
+from typing import Any, Callable, Sequence
 
-from pnpy.diagnostics import Diagnostic, PlanError, display_path
+from pnpy.diagnostics import Diagnostic, Location, PlanError, display_path
 
 EXIT_OK, EXIT_ERROR, EXIT_USAGE, EXIT_PLAN_FAILED = 0, 1, 2, 3
 
@@ -107,7 +107,24 @@ def validate_file(
         found.extend(sub.warnings)
     found.extend(trap_warnings(plan, vocabulary))
     found.extend(reachability_warnings(analyse(plan, max_markings), verbose))
+    found.extend(learning_errors(plan))
     return list(dict.fromkeys(found))  # woven rules can repeat one finding at one place
+
+
+def learning_errors(plan: Any) -> list[Diagnostic]:
+    """A plan with choice points must make a learning set-up (what `--policy ucbvi`, `--store`
+    and the ROS node build): if it cannot, that is a located error now, not a crash at run time."""
+    if not plan.choice_points:
+        return []
+    from pnpy.learning.mdp import Deployment
+
+    try:
+        Deployment([plan])
+    except ValueError as exc:
+        cp = plan.choice_points[0]
+        where = cp.location or Location(plan.source)
+        return [Diagnostic("error", f"the learning layer cannot use this plan's choice points: {exc}", where)]
+    return []
 
 
 def cmd_validate(args: argparse.Namespace) -> int:

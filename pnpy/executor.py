@@ -22,6 +22,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Callable, Iterable, Protocol
 
+from pnpy.choice_defaults import PlanDefaults
 from pnpy.executable import Executable, ExecutableFactory
 from pnpy.petri.net import TokenGame
 from pnpy.plan import Plan, PlanTransition
@@ -134,7 +135,7 @@ class Executor:
         self.plan = plan
         self.factory = factory
         self.conditions: ConditionSource = conditions or NoConditions()
-        self.policy: ChoicePolicy = policy or DocumentOrder()
+        self.policy: ChoicePolicy = policy or PlanDefaults()
         self.strict = strict
         self.observers: list[Observer] = list(observers)
         self.path = path or plan.name

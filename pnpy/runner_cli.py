@@ -150,7 +150,7 @@ def _learning_session(args: argparse.Namespace, plan: Any, store: Any, sinks: li
             raise _usage(f"--policy {policy}: the plan declares no choice points")
         return None
     if policy == "static" and store is None:
-        return None
+        return None  # the executor's own policy is the static one (pnpy.choice_defaults)
     if policy in ("ucbvi", "greedy") and store is None:
         raise _usage(f"--policy {policy} needs --store: the learned model is rebuilt from its episodes")
     from pnpy.learning.mdp import Deployment
@@ -158,9 +158,9 @@ def _learning_session(args: argparse.Namespace, plan: Any, store: Any, sinks: li
     from pnpy.monitors.engagement import EngagementMonitor
     from pnpy.monitors.recorder import EpisodeRecorder
 
+    learner = settings.learner()
     session = LearningSession(
-        Deployment([plan]), policy=policy, seed=settings.seed, store=store, sigma=settings.sigma,
-        optimistic_init=settings.optimistic,
+        Deployment([plan], **learner.deployment_options()), policy=policy, seed=settings.seed, store=store, learner=learner
     )
     if store is not None:
         session.warm_start_from_store(store)

@@ -21,7 +21,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Callable, Iterable, Sequence
 
-from pnpy.learning.space import ActionGraph, action_graph, horizon, return_bounds, successor_table
+from pnpy.learning.space import ActionGraph, action_graph, horizon, option_starts, return_bounds, successor_table
 from pnpy.plan import Plan
 
 LEVELS = ("LOW", "MEDIUM", "HIGH")
@@ -66,6 +66,17 @@ def _learning_meta(plan: Plan) -> dict:
 def feature_conditions(plan: Plan) -> list[str]:
     """The conditions a plan's `learning: features:` names: state bits read when a step ends."""
     return [str(c) for c in _learning_meta(plan).get("feature_conditions", ())]
+
+
+def last_features(plan: Plan) -> list[tuple[str, ...]]:
+    """The `{last: GLOB}` groups of a plan's `learning: features:`: per group, one-hot bits of
+    which of its actions started last in the episode (the museum: where the robot stands)."""
+    return [tuple(str(a) for a in g) for g in _learning_meta(plan).get("feature_last", ())]
+
+
+def level_in_state(plan: Plan) -> bool:
+    """Whether the engagement level is part of the learner's state (`learning: level:`)."""
+    return _learning_meta(plan).get("level", True) is not False
 
 
 def paid_actions(plan: Plan) -> list[str] | None:
@@ -124,9 +135,10 @@ class Deployment:
         condition_features: bool = True,
         reward_all_steps: bool = False,
     ) -> None:
-        """`condition_features=False` leaves the plans' condition features out of the state and
-        `reward_all_steps=True` pays every step's engagement, whatever `learning: reward:` says
-        (both: the paper's configuration)."""
+        """`condition_features=False` keeps the paper's state (visited flags, plan, previous
+        action, level, terminal): the plans' condition and `last:` features and `learning:
+        level: false` are ignored; `reward_all_steps=True` pays every step's engagement,
+        whatever `learning: reward:` says (both: the paper's configuration)."""
         if not plans:
             raise ValueError("a deployment needs at least one plan")
         names = [p.name for p in plans]
@@ -147,7 +159,11 @@ class Deployment:
         self.n_place_flags = max(len(f) for f in self.features.values())
         self.conditions = {p.name: feature_conditions(p) if condition_features else [] for p in plans}
         self.n_condition_flags = max(len(c) for c in self.conditions.values())
-        self.n_flags = self.n_place_flags + self.n_condition_flags
+        self.last_groups = {p.name: last_features(p) if condition_features else [] for p in plans}
+        self.n_last_flags = max(sum(len(g) for g in groups) for groups in self.last_groups.values())
+        self.n_flags = self.n_place_flags + self.n_condition_flags + self.n_last_flags
+        self.level_in_state = not condition_features or all(level_in_state(p) for p in plans)
+        """Whether the learner's state id holds the engagement level (it is recorded either way)."""
         declared_paid = [a for p in plans for a in (paid_actions(p) or ())]
         any_declared = any(paid_actions(p) is not None for p in plans)
         self.paid: frozenset[str] = (
@@ -161,8 +177,15 @@ class Deployment:
         self.learned_choices = {p.name: learned_choices(p) for p in plans}
         """Per plan: the choice points the learner decides (None: all); others follow the defaults."""
         self.graphs: dict[str, ActionGraph] = {p.name: action_graph(p, tuple(self.actions)) for p in plans}
+        self.option_steps = {p.name: option_starts(p, set(self.actions)) for p in plans}
+        """Per plan: option transitions that are MDP steps themselves (options with no action of their name)."""
         declared_h = [h for h in (_learning_meta(p).get("horizon") for p in plans) if h]
         self.horizon = horizon_override or (max(declared_h) if declared_h else max(horizon(g) for g in self.graphs.values()))
+        if self.horizon < 1:
+            raise ValueError(
+                f"no learnable action ({', '.join(self.actions)}) can start in any run of the plans: "
+                "name the choice points' options, or actions their options start, in `learning: actions:`"
+            )
         declared_init = [_learning_meta(p).get("initial") for p in plans]
         self.initial_previous = initial_previous or next((i for i in declared_init if i), None) or self.actions[0]
         self.initial_level = initial_level
@@ -192,7 +215,7 @@ class Deployment:
             self.plan_names.index(s.plan),
             bits,
             self.action_id[s.previous],
-            LEVELS.index(s.level),
+            LEVELS.index(s.level) if self.level_in_state else 0,
             self.terminals.index(s.terminal),
         )
         index = 0
@@ -211,14 +234,25 @@ class Deployment:
 
     # -- reading the plan -----------------------------------------------------------------
 
-    def flags(self, plan: str, marking: Sequence[int], conditions: ConditionValue | None = None) -> tuple[int, ...]:
-        """The state-feature bits: the marking's feature places, then the feature conditions
-        (read with `conditions`; unknown or no reader: 0), each part padded to its width."""
+    def flags(
+        self,
+        plan: str,
+        marking: Sequence[int],
+        conditions: ConditionValue | None = None,
+        last: Sequence[str | None] = (),
+    ) -> tuple[int, ...]:
+        """The state-feature bits: the marking's feature places, the feature conditions (read
+        with `conditions`; unknown or no reader: 0), then one-hot bits of the `last:` groups
+        (`last[i]`: the action of group i started last, None: none yet); each part padded."""
         places = self.features[plan]
         bits = [1 if marking[p] > 0 else 0 for p in places]
         bits += [0] * (self.n_place_flags - len(bits))
         atoms = self.conditions[plan]
         bits += [1 if conditions is not None and conditions(a) else 0 for a in atoms]
+        bits += [0] * (self.n_place_flags + self.n_condition_flags - len(bits))
+        for i, group in enumerate(self.last_groups[plan]):
+            latest = last[i] if i < len(last) else None
+            bits += [1 if a == latest else 0 for a in group]
         return tuple(bits + [0] * (self.n_flags - len(bits)))
 
     def place_flags(self, s: MdpState) -> tuple[int, ...]:

@@ -22,12 +22,13 @@ import random
 from dataclasses import dataclass, replace
 from typing import Any, Callable, Protocol
 
-from pnpy.executor import ActionEvent, Choice, Executor, PlanEnded
+from pnpy.choice_defaults import PlanDefaults, StaticChoice, choice_point_of, static_default
+from pnpy.executor import ActionEvent, Choice, Executor, PlanEnded, TransitionFired
 from pnpy.learning.mdp import NO_TERMINAL, Deployment, MdpState
 from pnpy.learning.ucbvi import UCBVI
 from pnpy.settings import POLICIES, LearnerConfig
 
-__all__ = ["POLICIES", "LearningSession", "MonitorRecords", "state_from_key", "static_default"]
+__all__ = ["POLICIES", "LearningSession", "MonitorRecords", "PlanDefaults", "StaticChoice", "state_from_key", "static_default"]
 
 LEVEL_BINS = {"LOW": (0.0, 1 / 3), "MEDIUM": (1 / 3, 2 / 3), "HIGH": (2 / 3, 1.0)}
 
@@ -63,18 +64,6 @@ class MonitorRecords:
             if rec.action == action:
                 return rec.mean, rec.level
         return None
-
-
-class StaticChoice:
-    """The plans' own defaults: a choice point's default option (conditional defaults
-    evaluated on the executor's conditions), else document order."""
-
-    def __init__(self, default_of: Callable[[Choice], int | None]) -> None:
-        self._default_of = default_of
-
-    def choose(self, choice: Choice) -> int:
-        pick = self._default_of(choice)
-        return pick if pick is not None else choice.candidates[0]
 
 
 class LearningSession:
@@ -124,7 +113,7 @@ class LearningSession:
         self.rng = random.Random(seed + 1)
         self.store = store
         self.engagement = engagement
-        self.static = StaticChoice(default_of or static_default)
+        self.static = StaticChoice(default_of)
         self._episode: _Episode | None = None
         self.completed: list[list[Step]] = []
         self.keep_history = False
@@ -189,8 +178,6 @@ class LearningSession:
             return self.rng.choice(allowed)
         if name == "greedy":
             return self.agent.greedy(h, s, allowed)
-        if name == "cautious":
-            return self.agent.greedy(h, s, allowed, pessimistic=True)
         return self.agent.act(h, s, allowed)
 
     def tell_agent(self, state: MdpState) -> None:
@@ -233,31 +220,6 @@ def state_from_key(key: str) -> MdpState:
     return MdpState(plan, tuple(int(b) for b in bits), prev, level, term)
 
 
-def static_default(choice: Choice) -> int | None:
-    """The plan's default for a conflict among a choice point's options, if it has one.
-
-    The choice point's conditional defaults (`meta["default_rule"]`: (guard, option) pairs,
-    in order) come first: the first whose guard holds on the executor's conditions and whose
-    option is a candidate wins; then its unconditional `default`, if it is a candidate. None
-    means document order.
-    """
-    plan = choice.executor.plan
-    cands = set(choice.candidates)
-    for cp in plan.choice_points:
-        option_of = {t: name for name, ts in cp.options.items() for t in ts}
-        if not cands & set(option_of):
-            continue
-        wanted = [opt for guard, opt in cp.meta.get("default_rule", ()) if _holds(guard, choice.executor)]
-        if cp.default is not None:
-            wanted.append(cp.default)
-        for option in wanted:
-            for t in choice.candidates:
-                if option_of.get(t) == option:
-                    return t
-        return None
-    return None
-
-
 def _learner_decides(deployment: Deployment, choice: Choice) -> bool:
     """Whether the conflict belongs to a choice point the learner owns (`learning: choices:`)."""
     owned = deployment.learned_choices.get(choice.executor.plan.name)
@@ -265,27 +227,6 @@ def _learner_decides(deployment: Deployment, choice: Choice) -> bool:
         return True
     cp = choice_point_of(choice)
     return cp is None or cp.name in owned
-
-
-def choice_point_of(choice: Choice):
-    """The plan's choice point whose options the conflict's candidates are (None: no such point)."""
-    cands = set(choice.candidates)
-    for cp in choice.executor.plan.choice_points:
-        if any(t in cands for ts in cp.options.values() for t in ts):
-            return cp
-    return None
-
-
-_GUARDS: dict[str, object] = {}
-
-
-def _holds(guard_text: str, executor: Executor) -> bool:
-    from pnpy.guards import parse_guard
-
-    guard = _GUARDS.get(guard_text)
-    if guard is None:
-        guard = _GUARDS[guard_text] = parse_guard(guard_text)
-    return guard.evaluate(executor.conditions.value)  # type: ignore[attr-defined]
 
 
 class _Episode:
@@ -310,6 +251,8 @@ class _Episode:
         self.running: tuple[int, str] | None = None  # (place, action) of the step's action
         self.pending_end: tuple[tuple[int, ...], int, str] | None = None  # (flags, place, action)
         self.last_level = dep.initial_level
+        self.last: list[str | None] = [None] * len(dep.last_groups[self.plan])
+        """Per `last:` feature group: its action started last in this episode."""
         self.clock: Callable[[], float] = lambda: 0.0
 
     @property
@@ -319,6 +262,9 @@ class _Episode:
 
     def action_started(self, place: int, action: str) -> None:
         self._flush()
+        for i, group in enumerate(self.session.deployment.last_groups[self.plan]):
+            if action in group:
+                self.last[i] = action
         step = Step(self.h, self.state, action, self.session.policy_name, t=self.clock())
         self.steps.append(step)
         self.open = step
@@ -334,7 +280,7 @@ class _Episode:
     def _flags_now(self) -> tuple[int, ...]:
         """The state's feature bits now: the marking's feature places and the feature conditions."""
         ex = self.executor
-        return self.session.deployment.flags(self.plan, ex.marking, ex.conditions.value)
+        return self.session.deployment.flags(self.plan, ex.marking, ex.conditions.value, self.last)
 
     def _resolve_next(self, terminal: str) -> None:
         """Fill in the open step's next state and reward (the monitor has closed its record)."""
@@ -421,6 +367,12 @@ class _SessionTracker:
         if isinstance(event, PlanEnded):
             if event.plan == ep.executor.path:
                 ep.flush_last()
+            return
+        if isinstance(event, TransitionFired):
+            option = self.session.deployment.option_steps[ep.plan].get(event.transition)
+            if option is not None and event.plan == ep.executor.path:
+                ep.action_started(-1, option)  # an option with no action of its own: a step at once
+                ep.action_ended(-1, option)
             return
         if not isinstance(event, ActionEvent) or event.subplan:
             return

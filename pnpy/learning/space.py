@@ -21,13 +21,30 @@ from pnpy.plan import Plan
 
 
 def starts_of(plan: Plan, actions: set[str]) -> dict[int, str]:
-    """Transition index -> the learnable action it starts (first one in call order)."""
+    """Transition index -> the learnable action it starts (first one in call order).
+
+    A choice point's option that is learnable but starts no action of its own name (`{option:
+    loud, do: [report]}`) is started by its option transition: the option is the action.
+    """
     out: dict[int, str] = {}
     for tr in plan.transitions:
         for call in tr.calls:
             if call.kind == "start" and call.action in actions:
                 out[tr.index] = call.action
                 break
+    return {**option_starts(plan, actions, set(out.values())), **out}
+
+
+def option_starts(plan: Plan, actions: set[str], started: set[str] | None = None) -> dict[int, str]:
+    """Option transition -> its option, for learnable options no transition starts as an action."""
+    if started is None:
+        started = {c.action for tr in plan.transitions for c in tr.calls if c.kind == "start"}
+    out: dict[int, str] = {}
+    for cp in plan.choice_points:
+        for option, transitions in cp.options.items():
+            if option in actions and option not in started:
+                for t in transitions:
+                    out[t] = option
     return out
 
 

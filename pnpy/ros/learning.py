@@ -17,7 +17,7 @@ import threading
 from typing import Any, Callable, Iterable
 
 from pnpy.executor import Choice, Executor, StepStarted
-from pnpy.learning.session import POLICIES, LearningSession, MonitorRecords, static_default
+from pnpy.learning.session import POLICIES, LearningSession, MonitorRecords, StaticChoice
 from pnpy.plan import Plan
 
 __all__ = ["POLICIES", "PlanDefaults", "PolicyControl", "PolicySwitcher"]
@@ -25,14 +25,8 @@ __all__ = ["POLICIES", "PlanDefaults", "PolicyControl", "PolicySwitcher"]
 log = logging.getLogger("pnpy.ros.learning")
 
 
-class PlanDefaults:
-    """The static policy for any plan: a choice point's default option, else document order."""
-
-    name = "static"
-
-    def choose(self, choice: Choice) -> int:
-        pick = static_default(choice)
-        return pick if pick is not None else choice.candidates[0]
+PlanDefaults = StaticChoice
+"""The static policy for any plan (the same `StaticChoice` every entry point uses)."""
 
 
 class PolicyControl:

@@ -1,0 +1,76 @@
+"""The static policy: a choice point's default, the same in every entry point.
+
+A conflict among a choice point's options goes to the plan's default for it: its conditional
+defaults in order (`default: {if: visitorAsked, then: describeMoreExhibit}`: the first whose
+guard holds on the executor's conditions and whose option is a candidate), then its
+unconditional default, then document order. Conflicts that are not a choice point's (an
+action's end racing its interrupt) keep document order, upstream's. The executor uses this
+policy unless it is given another, so `pnpy run`, dry runs, the study's static phases and the
+ROS node all decide alike.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import TYPE_CHECKING
+
+from pnpy.plan import ChoicePointSpec
+
+if TYPE_CHECKING:
+    from pnpy.executor import Choice
+
+__all__ = ["PlanDefaults", "StaticChoice", "choice_point_of", "static_default"]
+
+_GUARDS: dict[str, object] = {}
+
+
+def choice_point_of(choice: "Choice") -> ChoicePointSpec | None:
+    """The plan's choice point whose options the conflict's candidates are (None: no such point)."""
+    cands = set(choice.candidates)
+    for cp in choice.executor.plan.choice_points:
+        if any(t in cands for ts in cp.options.values() for t in ts):
+            return cp
+    return None
+
+
+def static_default(choice: "Choice") -> int | None:
+    """The plan's default candidate for a conflict among a choice point's options, if any
+    (None: document order)."""
+    cp = choice_point_of(choice)
+    if cp is None:
+        return None
+    option_of = {t: name for name, ts in cp.options.items() for t in ts}
+    wanted = [opt for guard, opt in cp.meta.get("default_rule", ()) if _holds(guard, choice)]
+    if cp.default is not None:
+        wanted.append(cp.default)
+    for option in wanted:
+        for t in choice.candidates:
+            if option_of.get(t) == option:
+                return t
+    return None
+
+
+def _holds(guard_text: str, choice: "Choice") -> bool:
+    from pnpy.guards import parse_guard
+
+    guard = _GUARDS.get(guard_text)
+    if guard is None:
+        guard = _GUARDS[guard_text] = parse_guard(guard_text)
+    return bool(guard.evaluate(choice.executor.conditions.value))  # type: ignore[attr-defined]
+
+
+class StaticChoice:
+    """The static policy: `default_of(choice)` (default: the plan's defaults), else document order."""
+
+    name = "static"
+
+    def __init__(self, default_of: Callable[["Choice"], int | None] | None = None) -> None:
+        self._default_of = default_of or static_default
+
+    def choose(self, choice: "Choice") -> int:
+        pick = self._default_of(choice)
+        return pick if pick is not None else choice.candidates[0]
+
+
+PlanDefaults = StaticChoice
+"""The executor's default policy (an alias that says what it does)."""
