@@ -302,7 +302,13 @@ def _learning(
     if m.get("features") is not None:
         features: list[Any] = []
         feature_conditions: list[str] = []
-        for word, item in text_list(m["features"], "`learning: features:`"):
+        feature_last: list[list[str]] = []
+        items = [m["features"]] if isinstance(m["features"], yaml.ScalarNode) else sequence(m["features"], "`learning: features:`")
+        for item in items:
+            if isinstance(item, yaml.MappingNode):
+                feature_last.append(_last_feature(item, out.get("actions")))
+                continue
+            word = text(item, "each entry of `learning: features:`")
             matches = [o for o in state["visited"] if fnmatch.fnmatchcase(o, word)]
             if matches:
                 features.extend(state["visited"][o] for o in matches if state["visited"][o] not in features)
@@ -319,6 +325,10 @@ def _learning(
         out["features"] = features
         if feature_conditions:
             out["feature_conditions"] = feature_conditions
+        if feature_last:
+            out["feature_last"] = feature_last
+    if m.get("level") is not None:
+        out["level"] = boolean(m["level"], "`learning: level:`")
     if m.get("initial") is not None:
         out["initial"] = text(m["initial"], "`learning: initial:`")
         if "actions" in out and out["initial"] not in out["actions"]:
@@ -346,6 +356,20 @@ def _learning(
             raise fail("`learning: horizon:` must be a positive integer", m["horizon"])
         out["horizon"] = value
     return out
+
+
+def _last_feature(node: yaml.MappingNode, actions: list[str] | None) -> list[str]:
+    """`{last: GLOB}`: which of the matching learning actions started last (e.g. where the
+    robot stands: `last: gotoExhibit_*`); needs `learning: actions:` before `features:`."""
+    m = mapping(node, "a `learning: features:` entry")
+    m.check_keys(("last",), "a `learning: features:` entry")
+    glob = text(m["last"], "`last:`")
+    if actions is None:
+        raise fail("`last:` features need `learning: actions:` (declared before `features:`)", node)
+    matches = [a for a in actions if fnmatch.fnmatchcase(a, glob)]
+    if not matches:
+        raise fail(f"`last:` {glob!r} matches no learning action{did_you_mean(glob, actions)}", m["last"])
+    return matches
 
 
 def _state(node: yaml.Node | None, c: Compiler, place_ids: dict[int, str]) -> dict[str, Any]:

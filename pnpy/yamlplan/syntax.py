@@ -62,7 +62,7 @@ RAW_TRANSITION_KEYS = ("id", "label")
 RAW_ARC_KEYS = ("from", "to", "weight", "inhibitor")
 OUTCOME_KEYS = ("goal", "fail")
 STATE_KEYS = ("places", "conditions", "visited")
-LEARNING_KEYS = ("actions", "features", "initial", "horizon", "reward", "choices")
+LEARNING_KEYS = ("actions", "features", "initial", "horizon", "reward", "choices", "level")
 """`learning:`: the MDP vocabulary (A), the state features (visited flags and declared
 conditions), the previous action of an episode's first state, a horizon override, the actions whose measured
 engagement is the reward, and the choice points the learner decides (default: all)."""
