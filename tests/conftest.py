@@ -11,6 +11,14 @@ from pathlib import Path
 
 import pytest
 
+try:  # tests never assert timings: no per-example deadline, even on a loaded machine
+    from hypothesis import settings as _hypothesis_settings
+
+    _hypothesis_settings.register_profile("pnpy", deadline=None)
+    _hypothesis_settings.load_profile("pnpy")
+except ImportError:  # hypothesis is a dev extra
+    pass
+
 ROOT = Path(__file__).resolve().parent.parent
 FIXTURES = Path(__file__).resolve().parent / "fixtures"
 SHARED_PNP = ROOT.parent / "shared" / "pnp"

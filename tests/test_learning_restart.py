@@ -243,13 +243,12 @@ def rebuilt(deployment, crash: Crash, store: EpisodeStore, n: int, restore_allow
     ids = [e.id for e in store.episodes(completed_only=True)][:n]
     session = LearningSession(deployment, policy="ucbvi", seed=crash.seed, optimistic_init=crash.optimistic)
     if restore_allowed:
-        decision = deployment.decision_states()
         for eid in ids:
             for st in store.steps(eid):
                 if st.policy != "ucbvi" or st.h >= deployment.horizon:
                     continue
                 s = state_from_key(st.state)
-                allowed = sorted(deployment.action_id[a] for a in decision[(s.plan, s.flags, s.previous)])
+                allowed = deployment.admissible(s) or []
                 if len(allowed) > 1:  # a real choice: the child's session asked the agent
                     session.agent.act(st.h, deployment.encode(s), allowed)
     session.warm_start_from_store(FirstEpisodes(store, ids))
