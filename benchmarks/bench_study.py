@@ -32,7 +32,10 @@ def main() -> int:
 
     static, learning = (500, 500) if args.quick else (2300, 7700)
     with tempfile.TemporaryDirectory() as tmp:
-        cfg = StudyConfig(out=Path(tmp), static=static, learning=learning, verification=0, seed=args.seed, figures=False, progress=False)
+        cfg = StudyConfig(
+            out=Path(tmp), static=static, learning=learning, evaluation=0, verification=0, seed=args.seed,
+            figures=False, progress=False, reference=False,
+        )
         t = time.perf_counter()
         result = run_study(cfg, echo=lambda _msg: None)
         seconds = time.perf_counter() - t

@@ -2,7 +2,7 @@
 
 A settings file is YAML (safe-loaded) with any of::
 
-    policy: greedy        # static | ucbvi | greedy | cautious | random
+    policy: greedy        # static | ucbvi | greedy | random
     sigma: 20             # UCBVI's bonus parameter
     optimistic: true      # untried pairs start at Q = H - h
     paper: false          # the paper's learner configuration (see LearnerConfig, PAPER_LEARNER)
@@ -20,7 +20,7 @@ import yaml
 
 from pnpy.diagnostics import Location, PlanError
 
-POLICIES = ("static", "ucbvi", "greedy", "cautious", "random")
+POLICIES = ("static", "ucbvi", "greedy", "random")
 """The choice policies, everywhere one is named (settings, command lines, the ROS node)."""
 KEYS = {"policy": str, "sigma": (int, float), "optimistic": bool, "paper": bool, "seed": int}
 

@@ -153,7 +153,7 @@ class UCBVI:
         self._visited: set[int] = set()  # s * n_actions + a, any stage
         self.n_observations = 0
         self._version = 0
-        self._greedy_version: tuple[int, bool] = (-1, False)
+        self._greedy_version = -1
         self._greedy_q: list[np.ndarray] = [np.zeros(0) for _ in range(H)]
 
     @classmethod
@@ -195,26 +195,22 @@ class UCBVI:
                 ties.append(a)
         return ties[0] if len(ties) == 1 else ties[self._rng.randrange(len(ties))]
 
-    def greedy(self, h: int, s: int, allowed: Sequence[int], pessimistic: bool = False) -> int:
+    def greedy(self, h: int, s: int, allowed: Sequence[int]) -> int:
         """argmax over ``allowed`` of the learned model's Q without bonus (ties: lowest action id).
 
         Pairs never tried count as 0 whatever ``optimistic_init``; no RNG is used, so a verification
         phase is reproducible and does not perturb the exploration policy's random stream.
-        ``pessimistic=True`` maximises a lower confidence bound instead (Q with the bonus taken off
-        at every stage, floored at 0; untried pairs below every tried one): a pair seen a few
-        times with lucky returns does not displace one known from many episodes.
         """
         h = self._check_h(h)
         s = self._check_state(s, "s")
         actions = self._check_allowed(allowed)
-        self._update_greedy(pessimistic)
+        self._update_greedy()
         stage, q = self._stages[h], self._greedy_q[h]
         base = s * self.n_actions
         best_a, best = -1, -math.inf
-        unseen = -1.0 if pessimistic else 0.0
         for a in sorted(actions):
             lp = stage.pair_index.get(base + a)
-            value = float(q[lp]) if lp is not None and lp < len(q) else unseen
+            value = float(q[lp]) if lp is not None and lp < len(q) else 0.0
             if value > best:
                 best_a, best = a, value
         return best_a
@@ -320,7 +316,7 @@ class UCBVI:
         self._v[top + 1] = self._pad(self._v[top + 1], top + 1, n, terminal)
         for h in range(top, -1, -1):
             stage = self._stages[h]
-            self._q[h], best = self._stage_q(stage, h, self._v[h + 1], n, bonus=1)
+            self._q[h], best = self._stage_q(stage, h, self._v[h + 1], n, bonus=True)
             cap = self._cap[h]
             if self.optimistic_init:
                 v = np.minimum(np.maximum(best, self._untried_value(stage, n, cap)), cap)
@@ -331,28 +327,25 @@ class UCBVI:
         self._v[H] = np.zeros(n)
         self._dirty_from = -1
 
-    def _update_greedy(self, pessimistic: bool = False) -> None:
-        """Recompute the bonus-free Q (unseen pairs worth 0), or the lower confidence bound, if the
-        counts changed since last time."""
-        if self._greedy_version == (self._version, pessimistic):
+    def _update_greedy(self) -> None:
+        """Recompute the bonus-free Q (unseen pairs worth 0) if the counts changed since last time."""
+        if self._greedy_version == self._version:
             return
         n = self._terminal.size
         terminal = self._terminal.view()
         v_next = np.zeros(n)
         for h in range(self.horizon - 1, -1, -1):
-            q, best = self._stage_q(self._stages[h], h, v_next, n, bonus=-1 if pessimistic else 0)
+            q, best = self._stage_q(self._stages[h], h, v_next, n, bonus=False)
             self._greedy_q[h] = q
             v_next = np.minimum(np.maximum(best, 0.0), self._cap[h])
             v_next[terminal] = 0.0
-        self._greedy_version = (self._version, pessimistic)
+        self._greedy_version = self._version
 
     def _stage_q(
-        self, stage: _Counts, h: int, v_next: np.ndarray, n_states_seen: int, bonus: int
+        self, stage: _Counts, h: int, v_next: np.ndarray, n_states_seen: int, bonus: bool
     ) -> tuple[np.ndarray, np.ndarray]:
-        """Q_h of every visited pair of this stage, and max_a Q_h(s, a) per state (-inf if none).
-
-        `bonus` +1 adds the exploration bonus (optimism), 0 none (the learned model), -1 takes it
-        off (a lower confidence bound, floored at 0)."""
+        """Q_h of every visited pair of this stage, and max_a Q_h(s, a) per state (-inf if none);
+        `bonus`: with the exploration bonus (optimism), else the learned model alone."""
         n_pairs = stage.pair_count.size
         best = np.full(n_states_seen, -np.inf)
         if n_pairs == 0:
@@ -369,12 +362,7 @@ class UCBVI:
             q += stage.pair_reward.view()
         if bonus:
             cap = self._cap[h]
-            b = np.minimum(self._bonus(stage, pairs, weighted * v_seen, expected_v, counts) + cap / (self.sigma * counts), cap)
-            if bonus < 0:
-                np.maximum(q - b, 0.0, out=q)
-                np.maximum.at(best, stage.pair_state.view(), q)
-                return q, best
-            q += b
+            q += np.minimum(self._bonus(stage, pairs, weighted * v_seen, expected_v, counts) + cap / (self.sigma * counts), cap)
             if self.cap_q:  # Azar et al.: no return above H - h (nor above the pair's own bound)
                 np.minimum(q, cap, out=q)
                 if self._bounds:

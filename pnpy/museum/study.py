@@ -49,8 +49,7 @@ class StudyConfig:
     """The paper's learner configuration (`PAPER_LEARNER`) instead of pnpy's defaults."""
     learned_policy: str = "ucbvi"
     evaluation_policy: str = "greedy"
-    """The evaluation phase's policy: `greedy` (the learned values) or `cautious` (their lower
-    confidence bound)."""
+    """The evaluation phase's policy (the learned values, no bonus)."""
     figures: bool = True
     progress: bool = True
     reference: bool = True
