@@ -35,6 +35,9 @@ learning:
   features: [gotoExhibit_*, visitorAsked]   # v_1..v_6: which exhibits were visited; and whether
                                    # the visitor asked for more (what the static rule reads)
   initial: doNothing               # the robot idles until a visitor comes
+  level: false                     # the engagement level is the reward, not part of the state:
+                                   # 1,250 tours cannot fill three copies of every state
+                                   # (docs/museum.md, "What the simulation gives")
   choices: [firstExhibit, afterExhibit, afterMore]   # what the robot learns: the order and when
                                    # to say more; a tour starts at the visitor's request (`start`
                                    # keeps its default), the robot never idles in front of them

@@ -63,6 +63,8 @@ def cmd_space(args: argparse.Namespace) -> int:
     print(f"reachable decision states: {len(reachable) * per} ({len(reachable)} x {len(LEVELS)} levels{conds})")
     if dep.n_condition_flags:
         print(f"condition features: {', '.join(dict.fromkeys(c for cs in dep.conditions.values() for c in cs))}")
+    if not dep.level_in_state:
+        print("the engagement level is recorded and rewarded, but not part of the learner's state (learning: level: false)")
     paid = "every step" if dep.paid == frozenset(dep.actions) else ", ".join(a for a in dep.actions if a in dep.paid)
     print(f"rewarded steps: {paid}")
     print(f"admissible state-action pairs: {pairs}")
