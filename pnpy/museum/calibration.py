@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 from pnpy.diagnostics import PlanError
 from pnpy.museum.exhibits import ExhibitMap, load_exhibits
 from pnpy.museum.trace import TourTrace
-from pnpy.museum.visitor import DEFAULT_MODEL, LEVELS, VisitorModel, level_of, load_visitor_model
+from pnpy.museum.visitor import DEFAULT_MODEL, LEVELS, VisitorModel, level_of, visitor_model_for_map
 from pnpy.report.metrics import Share
 
 __all__ = [
@@ -395,8 +395,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         ap.print_help()
         return 2
     try:
-        params = {"exhibits": args.exhibits} if args.exhibits and args.model == DEFAULT_MODEL else {}
-        model = load_visitor_model(args.model, **params)
+        model = visitor_model_for_map(args.model, args.exhibits)
         exhibit_map = load_exhibits(args.exhibits)
         order = _parse_order(args.order)
         results = simulate_many(model, exhibit_map, args.tours, args.seed, order=order, more=args.more)

@@ -683,7 +683,7 @@ def reference_for(
     path = Path(exhibits_path) if exhibits_path is not None else default_exhibits_path()
     params = dict(model_params or {})
     if exhibits_path is not None and model_spec == DEFAULT_MODEL:
-        params.setdefault("exhibits", str(exhibits_path))
+        params.setdefault("exhibits", str(exhibits_path))  # as visitor_model_for_map; the key needs it
     model = load_visitor_model(model_spec, **params)
     exhibit_map = load_exhibits(path)
     fields_ = {f.name for f in dataclasses.fields(SearchSettings)}

@@ -85,7 +85,7 @@ def run_study(cfg: StudyConfig, echo: Callable[[str], None] = print) -> StudyRes
     from pnpy.learning.store import EpisodeStore
     from pnpy.museum.exhibits import load_exhibits
     from pnpy.museum.sim import TourSimulator
-    from pnpy.museum.visitor import load_visitor_model
+    from pnpy.museum.visitor import visitor_model_for_map
 
     out = Path(cfg.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -95,7 +95,7 @@ def run_study(cfg: StudyConfig, echo: Callable[[str], None] = print) -> StudyRes
     learner = learner_of(cfg)
     deployment = load_deployment(cfg.plans, **learner.deployment_options())
     exhibits = load_exhibits(cfg.exhibits)
-    model = load_visitor_model(cfg.visitor_model)
+    model = visitor_model_for_map(cfg.visitor_model, cfg.exhibits)
     rng = random.Random(cfg.seed)
     started = time.perf_counter()
     with EpisodeStore(db, power_safe=False) as store:

@@ -41,6 +41,7 @@ __all__ = [
     "check_response",
     "level_of",
     "load_visitor_model",
+    "visitor_model_for_map",
     "mean_engagement",
 ]
 
@@ -205,6 +206,15 @@ def load_visitor_model(spec: str = DEFAULT_MODEL, **params: object) -> VisitorMo
     if not callable(getattr(model, "new_visitor", None)):
         raise VisitorModelError(f"visitor model {spec!r}: {attr} has no new_visitor(tour, rng)")
     return model
+
+
+def visitor_model_for_map(spec: str = DEFAULT_MODEL, exhibits: str | None = None, **params: object) -> VisitorModel:
+    """`load_visitor_model`, with the default model reading its appeals from `exhibits` when a
+    map is given (so its visitors like the exhibits of that gallery). One rule for the study,
+    the calibration and the reference search."""
+    if exhibits is not None and spec == DEFAULT_MODEL:
+        params.setdefault("exhibits", str(exhibits))
+    return load_visitor_model(spec, **params)
 
 
 def mean_engagement(samples: Sequence[tuple[float, float]]) -> float | None:
