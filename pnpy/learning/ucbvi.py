@@ -148,6 +148,8 @@ class UCBVI:
         # Upper bounds of the return of (s, a), this step included (set_allowed's `bounds`; inf: H-h).
         self._bound_rows = np.full((16, self.n_actions), np.inf)
         self._bounds: dict[int, tuple[float, ...]] = {}
+        self._bounds_version = 0
+        self._pair_bound_cache: tuple[tuple[int, int, int] | None, np.ndarray] = (None, np.zeros(0))
         self._v: list[np.ndarray] = [np.zeros(0) for _ in range(H + 1)]  # V_0..V_H (V_H = 0)
         self._dirty_from = -1  # highest stage whose Q may be stale; -1: nothing to do
         self._visited: set[int] = set()  # s * n_actions + a, any stage
@@ -314,12 +316,15 @@ class UCBVI:
         H = self.horizon
         # V_{top+1} is reused; pad it for the states that appeared since it was computed.
         self._v[top + 1] = self._pad(self._v[top + 1], top + 1, n, terminal)
+        untried: np.ndarray | None = None  # with shared counts, the same for every stage
         for h in range(top, -1, -1):
             stage = self._stages[h]
             self._q[h], best = self._stage_q(stage, h, self._v[h + 1], n, bonus=True)
             cap = self._cap[h]
             if self.optimistic_init:
-                v = np.minimum(np.maximum(best, self._untried_value(stage, n, cap)), cap)
+                if untried is None or self.stage_counts:
+                    untried = self._untried_value(stage, n)
+                v = np.minimum(np.maximum(best, untried), cap)
             else:
                 v = np.minimum(np.maximum(best, 0.0), cap)
             v[terminal] = 0.0
@@ -362,21 +367,34 @@ class UCBVI:
             q += stage.pair_reward.view()
         if bonus:
             cap = self._cap[h]
-            q += np.minimum(self._bonus(stage, pairs, weighted * v_seen, expected_v, counts) + cap / (self.sigma * counts), cap)
+            q += np.minimum(self._bonus(stage, pairs, weighted, v_seen, expected_v, counts) + cap / (self.sigma * counts), cap)
             if self.cap_q:  # Azar et al.: no return above H - h (nor above the pair's own bound)
                 np.minimum(q, cap, out=q)
                 if self._bounds:
-                    np.minimum(q, self._bound_rows[stage.pair_state.view(), stage.pair_action.view()], out=q)
+                    np.minimum(q, self._pair_bounds(stage), out=q)
         np.maximum.at(best, stage.pair_state.view(), q)
         return q, best
 
+    def _pair_bounds(self, stage: _Counts) -> np.ndarray:
+        """The return bound of each visited pair of a stage (cached until pairs or bounds change)."""
+        key = (id(stage), stage.pair_count.size, self._bounds_version)
+        if self._pair_bound_cache[0] != key:
+            self._pair_bound_cache = (key, self._bound_rows[stage.pair_state.view(), stage.pair_action.view()])
+        return self._pair_bound_cache[1]
+
     def _bonus(
-        self, stage: _Counts, pairs: np.ndarray, weighted_sq: np.ndarray, expected_v: np.ndarray, counts: np.ndarray
+        self,
+        stage: _Counts,
+        pairs: np.ndarray,
+        weighted: np.ndarray,
+        v_seen: np.ndarray,
+        expected_v: np.ndarray,
+        counts: np.ndarray,
     ) -> np.ndarray:
         """The first term of the bonus: sqrt(1/N) (Hoeffding), or sqrt(2 (Var r + Var V') / N)."""
         if self.bonus == "hoeffding":
             return np.sqrt(1.0 / counts)
-        var_v = np.bincount(pairs, weights=weighted_sq, minlength=len(counts)) / counts - expected_v**2
+        var_v = np.bincount(pairs, weights=weighted * v_seen, minlength=len(counts)) / counts - expected_v**2
         if self._reward_fn is None:
             mean_r = stage.pair_reward.view() / counts
             var_r = stage.pair_reward_sq.view() / counts - mean_r**2
@@ -384,12 +402,13 @@ class UCBVI:
             var_r = 0.0
         return np.sqrt(2.0 * np.maximum(var_v + var_r, 0.0) / counts)
 
-    def _untried_value(self, stage: _Counts, n_states_seen: int, cap: float) -> np.ndarray:
-        """Per state: the optimistic value of its best allowed action not tried yet (at this stage,
-        or at any with shared counts), min(H-h, its bound); -inf when every allowed action was tried."""
+    def _untried_value(self, stage: _Counts, n_states_seen: int) -> np.ndarray:
+        """Per state: the bound of its best allowed action not tried yet (at this stage, or at any
+        with shared counts; inf: unbounded, the caller caps it at H-h); -inf when every allowed
+        action was tried."""
         untried = self._allowed_rows[:n_states_seen].copy()
         untried[stage.pair_state.view(), stage.pair_action.view()] = False
-        values = np.where(untried, np.minimum(self._bound_rows[:n_states_seen], cap), -np.inf)
+        values = np.where(untried, self._bound_rows[:n_states_seen], -np.inf)
         return values.max(axis=1) if self.n_actions else np.full(n_states_seen, -np.inf)
 
     def _pad(self, v: np.ndarray, h: int, n: int, terminal: np.ndarray) -> np.ndarray:
@@ -448,6 +467,7 @@ class UCBVI:
         idx = self._index_of(s)
         for a, b in zip(actions, bounds):
             self._bound_rows[idx, operator.index(a)] = b
+        self._bounds_version += 1
         self._dirty_from = self.horizon - 1
 
     def _record_allowed(self, s: int, actions: list[int]) -> None:
