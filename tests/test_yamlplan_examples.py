@@ -5,6 +5,8 @@ of the paper's museum deployment (Table I)."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import json
 from pathlib import Path
 from typing import Any
@@ -94,12 +96,17 @@ def test_the_schema_names_exactly_the_keys_the_compiler_reads() -> None:
 
 @pytest.mark.parametrize("path", PLAN_FILES, ids=lambda p: p.name)
 def test_every_example_is_an_ordinary_pnp_net(path: Path) -> None:
-    """Written as PNML and read back, each plan behaves exactly as the YAML it came from."""
+    """Written as PNML and read back, each plan's net behaves exactly as the YAML it came from.
+
+    PNML carries the net, not the choice points' defaults (plan metadata the static policy
+    reads), so the YAML plan runs here without its choice points: both go by document order."""
     conditions = {"personHere": [(1, 999)], "saidYes": [(5, 999)], "visitorAsked": [(9, 12)], "closing": [(25, 999)]}
     for plan in _plans(path):
         again = read_pnml(write_pnml(plan).encode(), f"{plan.name}.pnml")
         assert [t.name for t in again.transitions] == [t.name for t in plan.transitions]
-        assert run(again, 300, conditions=conditions) == run(plan, 300, conditions=conditions)
+        assert not again.choice_points
+        net_only = dataclasses.replace(plan, choice_points=[])
+        assert run(again, 300, conditions=conditions) == run(net_only, 300, conditions=conditions)
 
 
 def test_plain_examples_load_through_the_loader_with_their_subplans() -> None:
