@@ -108,3 +108,23 @@ def test_steps_are_stamped_with_the_simulated_clock(study: Path) -> None:
         assert times == sorted(times) and times[0] >= first.started_at
         assert len(set(times)) == len(times)  # each action starts at its own time
         assert times[-1] <= first.ended_at
+
+
+def test_the_reference_row_and_summary_entry() -> None:
+    """What the study prints and stores of the best fixed policy, from a real (small) search."""
+    from pnpy.museum.exhibits import Exhibit, ExhibitMap, Tour
+    from pnpy.museum.reference import best_fixed
+    from pnpy.museum.study import format_reference, reference_summary
+    from pnpy.museum.visitor import DefaultVisitorModel
+
+    exhibits = tuple(Exhibit(k, f"e{k}", (x, 0.0), 120, 100, 0.5) for k, x in enumerate((30.0, 2.0, 16.0), start=1))
+    m = ExhibitMap({"zig": Tour("zig", "zig", 80, exhibits, (0.0, 0.0))}, robot_speed=0.4, speech_rate=2.3)
+    ref = best_fixed(DefaultVisitorModel(appeal={"zig": (0.5,) * 3}), m, seed=1, first_tours=8, confirm_tours=200, workers=1)
+    summary = reference_summary(ref)
+    assert summary["policy"] == {"zig": ref.tours["zig"].best.label()}
+    assert summary["exhibits_ci"][0] <= summary["exhibits_mean"] <= summary["exhibits_ci"][1]
+    assert 0 <= summary["completion_rate"] <= summary["ended_rate"] <= 1
+    row = format_reference(ref, {"exhibits_mean": ref.static.exhibits_mean})
+    assert row.startswith("best fixed") and "per tour: zig " in row
+    gain = 100 * (ref.pooled.exhibits_mean / ref.static.exhibits_mean - 1)
+    assert f"{gain:+.1f}%" in row
