@@ -19,6 +19,8 @@ See docs/semantics.md.
 
 from __future__ import annotations
 
+import logging
+
 from dataclasses import dataclass
 from typing import Callable, Iterable, Protocol
 
@@ -26,6 +28,8 @@ from pnpy.choice_defaults import PlanDefaults
 from pnpy.executable import Executable, ExecutableFactory
 from pnpy.petri.net import TokenGame
 from pnpy.plan import Plan, PlanTransition
+
+log = logging.getLogger("pnpy.executor")
 
 RUNNING, GOAL, FAIL = "running", "goal", "fail"
 FAILED_OUTCOME = "failed"
@@ -203,7 +207,7 @@ class Executor:
         each is reported as `report` (default: `kind`)."""
         for place in list(self.running):
             ex = self.running.pop(place)
-            self._call(ex, kind)
+            self._call(ex, kind, place)
             self._emit_action(report or kind, ex.name, place)
         self.suspended.clear()
 
@@ -405,11 +409,16 @@ class Executor:
             return FailedExecutable(action, repr(exc))
 
     def _call(self, ex: Executable, kind: str, place: int | None = None) -> None:
+        """Call `ex.<kind>()`; an exception never passes silently: it is logged and becomes an
+        `error` event (and, for an action still on its place, a failure of that action)."""
         try:
             getattr(ex, kind)()
         except Exception as exc:
+            log.warning("%s: %s.%s() raised %r", self.path, getattr(ex, "name", "?"), kind, exc)
             if place is not None:
                 self._action_raised(place, ex, exc)
+            else:  # an executable already taken off its place (replaced, or the plan ended)
+                self._emit(ActionEvent(self.step_count, "error", getattr(ex, "name", "?"), -1, self.path, reason=repr(exc)))
 
     def _action_raised(self, place: int, ex: Executable | None, exc: Exception, name: str | None = None) -> None:
         """An action raised: record it as failed (the action layer refines this)."""

@@ -206,3 +206,50 @@ def test_an_executable_that_cannot_be_made_has_failed() -> None:
     assert ex.run(5) == "fail"
     kinds = [(e.kind, e.action) for e in obs.events if isinstance(e, ActionEvent)]
     assert ("error", "arm") in kinds and ("fail", "arm") in kinds
+
+
+class _RaisesOnInterrupt:
+    """An executable whose interrupt() raises (a driver that cannot stop cleanly)."""
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+        self.finished = False
+        self.failed = False
+
+    def start(self) -> None: ...
+
+    def step(self) -> None: ...
+
+    def end(self) -> None: ...
+
+    def resume(self) -> None: ...
+
+    def fail(self) -> None: ...
+
+    def interrupt(self) -> None:
+        raise RuntimeError("motor controller does not answer")
+
+
+def test_an_exception_while_stopping_is_an_error_event_and_a_log_line(caplog) -> None:
+    """`Executor._call` never swallows an error, also when the plan is being stopped."""
+    import logging
+
+    from pnpy.executor import ActionEvent, Executor
+    from pnpy.yamlplan import read_yaml_plan
+
+    plan = read_yaml_plan(b"plan: p\nsteps: [move, goal]\n", "p.yaml")
+    events: list[object] = []
+
+    class Sink:
+        def on_event(self, event: object) -> None:
+            events.append(event)
+
+    ex = Executor(plan, lambda name, place: _RaisesOnInterrupt(name), observers=[Sink()])
+    ex.step()
+    assert ex.running
+    with caplog.at_level(logging.WARNING, logger="pnpy.executor"):
+        ex.stop()
+    errors = [e for e in events if isinstance(e, ActionEvent) and e.kind == "error"]
+    assert len(errors) == 1 and errors[0].action == "move" and "motor controller" in (errors[0].reason or "")
+    assert any("motor controller does not answer" in r.getMessage() for r in caplog.records)
+    assert ex.status == "fail" and ex.outcome == "stopped"
