@@ -18,6 +18,7 @@ from typing import Any, Callable, Iterable
 
 from pnpy.executor import Choice, Executor, StepStarted
 from pnpy.learning.session import POLICIES, LearningSession, MonitorRecords, StaticChoice
+from pnpy.settings import LearnerConfig
 from pnpy.plan import Plan
 
 __all__ = ["POLICIES", "PlanDefaults", "PolicyControl", "PolicySwitcher"]
@@ -38,9 +39,12 @@ class PolicyControl:
         policy: str = "static",
         seed: int = 0,
         store: Any = None,
-        sigma: float = 20.0,
-        optimistic: bool = True,
+        sigma: float | None = None,
+        optimistic: bool | None = None,
+        learner: LearnerConfig | None = None,
     ) -> None:
+        """`learner` (default `LearnerConfig()`, e.g. a settings file's) builds the deployment and
+        the agent; `sigma` and `optimistic`, when given, override it."""
         if policy not in POLICIES:
             raise ValueError(f"unknown policy {policy!r}; choose one of {', '.join(POLICIES)}")
         self.store = store
@@ -52,13 +56,14 @@ class PolicyControl:
         if learnable:
             from pnpy.learning.mdp import Deployment
 
+            cfg = learner or LearnerConfig()
             try:
-                deployment = Deployment(learnable)
+                deployment = Deployment(learnable, **cfg.deployment_options())
             except ValueError as exc:
                 log.warning("no learning: the plans do not make a deployment (%s)", exc)
             else:
                 self.session = LearningSession(
-                    deployment, policy=policy, seed=seed, store=store, sigma=sigma, optimistic_init=optimistic
+                    deployment, policy=policy, seed=seed, store=store, sigma=sigma, optimistic_init=optimistic, learner=cfg
                 )
                 if store is not None:
                     n = self.session.warm_start_from_store(store)

@@ -157,7 +157,7 @@ def prepare(options: NodeOptions) -> Prepared:
             store.close()
         raise
     seed = options.seed if options.seed >= 0 else settings.seed
-    policy = PolicyControl(known, options.policy or settings.policy, seed, store, settings.sigma, settings.optimistic)
+    policy = PolicyControl(known, options.policy or settings.policy, seed, store, learner=settings.learner())
     return Prepared(options, bindings, plans, first, policy, store)
 
 
