@@ -24,11 +24,20 @@ __all__ = ["PlanDefaults", "StaticChoice", "choice_point_of", "static_default"]
 _GUARDS: dict[str, object] = {}
 
 
+_POINT_OF: dict[int, tuple[object, dict[int, ChoicePointSpec]]] = {}
+
+
 def choice_point_of(choice: "Choice") -> ChoicePointSpec | None:
     """The plan's choice point whose options the conflict's candidates are (None: no such point)."""
-    cands = set(choice.candidates)
-    for cp in choice.executor.plan.choice_points:
-        if any(t in cands for ts in cp.options.values() for t in ts):
+    plan = choice.executor.plan
+    cached = _POINT_OF.get(id(plan))
+    if cached is None or cached[0] is not plan:  # a new plan (or a recycled id): index it once
+        index = {t: cp for cp in plan.choice_points for ts in cp.options.values() for t in ts}
+        cached = _POINT_OF[id(plan)] = (plan, index)
+    index = cached[1]
+    for t in choice.candidates:
+        cp = index.get(t)
+        if cp is not None:
             return cp
     return None
 

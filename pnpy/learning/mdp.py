@@ -190,7 +190,8 @@ class Deployment:
         self.initial_previous = initial_previous or next((i for i in declared_init if i), None) or self.actions[0]
         self.initial_level = initial_level
         self._decision_cache: dict[tuple[str, tuple[int, ...], str], frozenset[str]] | None = None
-        self._bound_cache: dict[tuple[str, tuple[int, ...], str], dict[str, float]] | None = None
+        self._bound_cache: dict[tuple[str, tuple[int, ...], str], list[float]] | None = None
+        self._admissible_cache: dict[tuple[str, tuple[int, ...], str], list[int]] = {}
         self._radix = (len(self.plan_names), 2**self.n_flags, len(self.actions), len(LEVELS), len(self.terminals))
 
     # -- encoding -------------------------------------------------------------------------
@@ -301,20 +302,24 @@ class Deployment:
         never reach it."""
         if self._decision_cache is None:
             self._decision_cache = self.decision_states()
-        cache = self._decision_cache
-        acts = cache.get((s.plan, self.place_flags(s), s.previous))
-        return sorted(self.action_id[a] for a in acts) if acts else None
+        key = (s.plan, self.place_flags(s), s.previous)
+        ids = self._admissible_cache.get(key)
+        if ids is None:
+            acts = self._decision_cache.get(key)
+            ids = self._admissible_cache[key] = sorted(self.action_id[a] for a in acts) if acts else []
+        return list(ids) if ids else None
 
     def return_bounds(self, s: MdpState) -> list[float] | None:
         """For each action of `admissible(s)`, in that order: the most rewarded steps the nets
         still allow after choosing it (its own included; inf inside a rewarded loop), the
         upper bound of its return that UCBVI's optimism uses. None where `admissible` is None."""
         if self._bound_cache is None:
-            self._bound_cache = self._decision_bounds()
-        per_action = self._bound_cache.get((s.plan, self.place_flags(s), s.previous))
-        if per_action is None:
-            return None
-        return [per_action[a] for a in sorted(per_action, key=self.action_id.__getitem__)]
+            self._bound_cache = {
+                key: [row[a] for a in sorted(row, key=self.action_id.__getitem__)]
+                for key, row in self._decision_bounds().items()
+            }
+        bounds = self._bound_cache.get((s.plan, self.place_flags(s), s.previous))
+        return None if bounds is None else list(bounds)
 
     def _decision_bounds(self) -> dict[tuple[str, tuple[int, ...], str], dict[str, float]]:
         """`return_bounds` of every decision state, by the keys of `decision_states`."""
