@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 from collections import defaultdict
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from pnpy.petri.net import Marking
@@ -149,27 +150,36 @@ def horizon(graph: ActionGraph) -> int:
     connected component counts once if any start happens inside it, so a plan with loops
     still gets a finite horizon (override it where a loop should count more).
     """
+    comp, most, _ = _longest_weighted(graph, lambda t: 1.0 if t in graph.start_of else 0.0, loop=1.0)
+    return int(most[comp[0]]) if comp else 0
+
+
+def _longest_weighted(
+    graph: ActionGraph, weight: Callable[[int], float], loop: float
+) -> tuple[list[int], list[float], list[list[tuple[int, int]]]]:
+    """Per reachable marking its strongly connected component, per component the largest total
+    `weight` of transitions on a path from it, on the graph with its cycles collapsed (a
+    component with a weighted transition inside counts `loop` once: 1, a loop counts once; inf,
+    nothing bounds it), and the graph's successor lists."""
     reach = graph.reach
     n = len(reach.markings)
     succ = [reach.successors(i) for i in range(n)]
     comp = _scc([[j for _, j in s] for s in succ])
     n_c = max(comp) + 1 if comp else 0
-    inner = [0] * n_c
-    edges: dict[int, dict[int, int]] = defaultdict(dict)
+    inner = [0.0] * n_c
+    edges: dict[int, dict[int, float]] = defaultdict(dict)
     for i in range(n):
         for t, j in succ[i]:
-            w = 1 if t in graph.start_of else 0
+            w = weight(t)
             ci, cj = comp[i], comp[j]
             if ci == cj:
-                inner[ci] = max(inner[ci], w)
+                inner[ci] = max(inner[ci], loop if w else 0.0)
             else:
-                edges[ci][cj] = max(edges[ci].get(cj, 0), w)
-    # Tarjan numbers components in reverse topological order: successors come first.
-    best = [0] * n_c
-    for c in range(n_c):
-        out = edges.get(c, {})
-        best[c] = inner[c] + max((w + best[d] for d, w in out.items()), default=0)
-    return best[comp[0]] if n else 0
+                edges[ci][cj] = max(edges[ci].get(cj, 0.0), w)
+    most = [0.0] * n_c
+    for c in range(n_c):  # Tarjan numbers components in reverse topological order: successors first
+        most[c] = inner[c] + max((w + most[d] for d, w in edges.get(c, {}).items()), default=0.0)
+    return comp, most, succ
 
 
 def return_bounds(graph: ActionGraph, paid: set[str] | frozenset[str]) -> list[dict[str, float]]:
@@ -182,24 +192,8 @@ def return_bounds(graph: ActionGraph, paid: set[str] | frozenset[str]) -> list[d
     components collapsed, then propagated backwards along the edges that start no learnable
     action, like `next`.
     """
-    reach = graph.reach
-    n = len(reach.markings)
-    succ = [reach.successors(i) for i in range(n)]
-    comp = _scc([[j for _, j in s] for s in succ])
-    n_c = max(comp) + 1 if comp else 0
-    inner = [0.0] * n_c
-    edges: dict[int, dict[int, float]] = defaultdict(dict)
-    for i in range(n):
-        for t, j in succ[i]:
-            w = 1.0 if graph.start_of.get(t) in paid else 0.0
-            ci, cj = comp[i], comp[j]
-            if ci == cj:
-                inner[ci] = max(inner[ci], math.inf if w else 0.0)
-            else:
-                edges[ci][cj] = max(edges[ci].get(cj, 0.0), w)
-    most = [0.0] * n_c  # the most rewarded starts from anywhere in the component
-    for c in range(n_c):  # Tarjan numbers successors first
-        most[c] = inner[c] + max((w + most[d] for d, w in edges.get(c, {}).items()), default=0.0)
+    comp, most, succ = _longest_weighted(graph, lambda t: 1.0 if graph.start_of.get(t) in paid else 0.0, loop=math.inf)
+    n = len(succ)
     bound: list[dict[str, float]] = [{} for _ in range(n)]
     preds: list[list[int]] = [[] for _ in range(n)]
     work: list[int] = []
