@@ -41,7 +41,7 @@ from pathlib import Path
 
 from pnpy.museum.calibration import MORE_RULES, SimTour, TourRun, gives_more, simulate_tour
 from pnpy.museum.exhibits import ExhibitMap, default_exhibits_path, load_exhibits
-from pnpy.museum.visitor import DEFAULT_MODEL, VisitorModel, load_visitor_model
+from pnpy.museum.visitor import DEFAULT_MODEL, VisitorModel, load_visitor_model, map_params
 
 __all__ = [
     "FORMAT_VERSION",
@@ -681,9 +681,7 @@ def reference_for(
     `python -m pnpy.museum.visitor --calibrate` does. Errors: VisitorModelError, ExhibitError.
     """
     path = Path(exhibits_path) if exhibits_path is not None else default_exhibits_path()
-    params = dict(model_params or {})
-    if exhibits_path is not None and model_spec == DEFAULT_MODEL:
-        params.setdefault("exhibits", str(exhibits_path))  # as visitor_model_for_map; the key needs it
+    params = map_params(model_spec, None if exhibits_path is None else str(exhibits_path), model_params)
     model = load_visitor_model(model_spec, **params)
     exhibit_map = load_exhibits(path)
     fields_ = {f.name for f in dataclasses.fields(SearchSettings)}

@@ -126,8 +126,8 @@ def run_study(cfg: StudyConfig, echo: Callable[[str], None] = print) -> StudyRes
                 which = "the paper's learner" if cfg.paper else "pnpy's learner"
                 echo(f"learning: UCBVI ({which}) warm-started from {warm} static steps (sigma={learner.sigma}, H={deployment.horizon})")
             elif phase == "evaluation":
-                if counts["learning"] <= 0:
-                    warm = session.warm_start_from_store(store)
+                if counts["learning"] <= 0:  # evaluate what the static tours alone taught
+                    session.warm_start_from_store(store)
                 session.learn = False
                 session.policy_name = cfg.evaluation_policy
             else:

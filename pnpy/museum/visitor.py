@@ -41,6 +41,7 @@ __all__ = [
     "check_response",
     "level_of",
     "load_visitor_model",
+    "map_params",
     "visitor_model_for_map",
     "mean_engagement",
 ]
@@ -212,9 +213,16 @@ def visitor_model_for_map(spec: str = DEFAULT_MODEL, exhibits: str | None = None
     """`load_visitor_model`, with the default model reading its appeals from `exhibits` when a
     map is given (so its visitors like the exhibits of that gallery). One rule for the study,
     the calibration and the reference search."""
+    return load_visitor_model(spec, **map_params(spec, exhibits, params))
+
+
+def map_params(spec: str, exhibits: str | None, params: Mapping[str, object] | None = None) -> dict[str, object]:
+    """The parameters `visitor_model_for_map` builds a model with (the default model gets
+    `exhibits=`; other models read their own maps)."""
+    out = dict(params or {})
     if exhibits is not None and spec == DEFAULT_MODEL:
-        params.setdefault("exhibits", str(exhibits))
-    return load_visitor_model(spec, **params)
+        out.setdefault("exhibits", str(exhibits))
+    return out
 
 
 def mean_engagement(samples: Sequence[tuple[float, float]]) -> float | None:

@@ -16,18 +16,15 @@ import logging
 import threading
 from typing import Any, Callable, Iterable
 
-from pnpy.executor import Choice, Executor, StepStarted
-from pnpy.learning.session import POLICIES, LearningSession, MonitorRecords, StaticChoice
-from pnpy.settings import LearnerConfig
+from pnpy.choice_defaults import PlanDefaults
+from pnpy.executor import Executor, StepStarted
+from pnpy.learning.session import POLICIES, LearningSession, MonitorRecords
 from pnpy.plan import Plan
+from pnpy.settings import LearnerConfig
 
 __all__ = ["POLICIES", "PlanDefaults", "PolicyControl", "PolicySwitcher"]
 
 log = logging.getLogger("pnpy.ros.learning")
-
-
-PlanDefaults = StaticChoice
-"""The static policy for any plan (the same `StaticChoice` every entry point uses)."""
 
 
 class PolicyControl:
