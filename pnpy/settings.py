@@ -50,6 +50,16 @@ class LearnerConfig:
     """UCBVI's exploration bonus: "hoeffding" (the paper's sqrt(1/N) + (H-h)/(sigma N)) or
     "bernstein" (scales with the returns' observed variance; explored less and measured worse
     on the museum, docs/museum.md)."""
+    bonus_scale: float = 1.0
+    """Factor on the whole exploration bonus."""
+    untried: str = "propagate"
+    """How an untried pair's optimism spreads: "propagate" (its state is worth the pair's bound)
+    or "local" (tried when its state is reached, the state worth its best tried action)."""
+    greedy_pessimism: float = 0.0
+    """The greedy policy's lower confidence bound: Q - c sqrt(1/N) (0: the plain estimate)."""
+    optimism: str = "path"
+    """Where the bonus counts: "path" (UCBVI, summed along the path) or "step" (this step's pair
+    only, what follows valued by the greedy lower confidence bound)."""
     net_bounds: bool = True
     """Optimism bounded by the nets: an option is worth at most the rewarded steps the plan
     still allows after it (the paper: H - h for every option)."""

@@ -425,6 +425,72 @@ def test_bonus_and_value_cap_follow_algorithm_2() -> None:
         assert agent.q_values(2, 0)[0] == pytest.approx(0.3 + min(math.sqrt(1 / n) + 1 / (sigma * n), 1.0))
 
 
+@pytest.mark.parametrize("scale", [0.0, 0.25, 1.0])
+def test_bonus_scale_multiplies_the_whole_bonus(scale: float) -> None:
+    n, sigma = 4, 20.0
+    agent = staged(2, 1, 3, sigma=sigma, bonus_scale=scale)
+    for _ in range(n):
+        agent.observe(2, 0, 0, 0.3, 1)
+    agent.end_episode()
+    assert agent.q_values(2, 0)[0] == pytest.approx(0.3 + scale * (math.sqrt(1 / n) + 1 / (sigma * n)))
+
+
+def test_greedy_pessimism_keeps_a_well_known_pair_over_a_lucky_one() -> None:
+    """One lucky reward of 1.0 against 200 rewards of 0.8: the plain estimate picks the lucky pair,
+    a lower confidence bound of 0.3 / sqrt(N) the known one."""
+
+    def trained(pessimism: float) -> UCBVI:
+        agent = UCBVI(3, 2, 2, greedy_pessimism=pessimism)
+        agent.observe(0, 0, 0, 1.0, 2, terminal=True)
+        for _ in range(200):
+            agent.observe(0, 0, 1, 0.8, 2, terminal=True)
+        agent.end_episode()
+        return agent
+
+    assert trained(0.0).greedy(0, 0, [0, 1]) == 0
+    assert trained(0.3).greedy(0, 0, [0, 1]) == 1
+
+
+def test_step_optimism_is_not_drawn_into_a_subtree_of_untried_pairs() -> None:
+    """Action 0 is known (50 tours of 0.6, then the end); action 1 was tried 20 times (0.5) and
+    leads to a state whose actions were never tried. UCBVI's path optimism values that state at
+    its cap and goes there; step optimism values it by what is known (nothing yet: 0) plus the
+    pair's own bonus, and keeps action 0."""
+
+    def trained(optimism: str) -> UCBVI:
+        agent = UCBVI(4, 2, 2, optimism=optimism)
+        agent.act(1, 1, [0, 1])
+        for _ in range(50):
+            agent.observe(0, 0, 0, 0.6, 3, terminal=True)
+        for _ in range(20):
+            agent.observe(0, 0, 1, 0.5, 1)
+        agent.end_episode()
+        return agent
+
+    assert trained("path").act(0, 0, [0, 1]) == 1
+    step = trained("step")
+    assert step.act(0, 0, [0, 1]) == 0
+    assert step.q_values(0, 0)[1] == pytest.approx(0.5 + math.sqrt(1 / 20) + 2 / (20 * 20))
+    # In the new state itself both actions are still untried, so the agent tries them when there.
+    assert step.q_values(1, 1) == {0: 1.0, 1: 1.0}
+
+
+def test_local_untried_optimism_tries_an_action_in_its_state_without_pulling_paths() -> None:
+    """`untried="local"`: in a state where one action was tried, an untried one is tried first
+    (worth just above the best tried), and the state's value is its best tried action's."""
+    agent = UCBVI(4, 3, 2, untried="local", optimism="path")
+    agent.act(1, 1, [0, 1])
+    for _ in range(30):
+        agent.observe(0, 0, 0, 0.2, 1)
+        agent.observe(1, 1, 0, 0.1, 3, terminal=True)
+    agent.end_episode()
+    q1 = agent.q_values(1, 1)
+    assert q1[1] == pytest.approx(q1[0] + 1e-6)
+    assert agent.act(1, 1, [0, 1]) == 1
+    expected_v1 = q1[0]
+    assert agent.q_values(0, 0)[0] == pytest.approx(min(0.2 + expected_v1 + math.sqrt(1 / 30) + 2 / (20 * 30), 2.0))
+
+
 def test_unseen_pairs_are_worth_zero_by_default_so_tried_actions_are_kept() -> None:
     horizon = 4
     agent = staged(3, 3, horizon, seed=0)
@@ -608,6 +674,10 @@ def test_bad_arguments_raise_clear_value_errors(call: Callable[[UCBVI], object],
         (dict(n_states=1, n_actions=1, horizon=0), "horizon must be >= 1"),
         (dict(n_states=1, n_actions=1, horizon=1, sigma=0.0), "sigma must be"),
         (dict(n_states=1, n_actions=1, horizon=1, reward="mean"), "reward must be 'observed'"),
+        (dict(n_states=1, n_actions=1, horizon=1, bonus_scale=-1.0), "bonus_scale must be"),
+        (dict(n_states=1, n_actions=1, horizon=1, greedy_pessimism=float("nan")), "greedy_pessimism must be"),
+        (dict(n_states=1, n_actions=1, horizon=1, optimism="tree"), "optimism must be one of"),
+        (dict(n_states=1, n_actions=1, horizon=1, untried="all"), "untried must be one of"),
     ],
 )
 def test_bad_constructor_arguments(kwargs: dict, match: str) -> None:

@@ -107,6 +107,10 @@ class LearningSession:
             stage_counts=cfg.stage_counts,
             cap_q=cfg.cap_q,
             bonus=cfg.bonus,
+            bonus_scale=cfg.bonus_scale,
+            untried=cfg.untried,
+            greedy_pessimism=cfg.greedy_pessimism,
+            optimism=cfg.optimism,
         )
         self.policy_name = policy
         self.reward_mode = reward

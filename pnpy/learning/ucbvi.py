@@ -31,6 +31,17 @@ BONUSES = ("bernstein", "hoeffding")
 """The exploration bonus: the paper's Hoeffding-style sqrt(1/N) + (H-h)/(sigma N), or an empirical
 Bernstein one, sqrt(2 (Var r + Var V') / N) + (H-h)/(sigma N), that scales with how much the
 pair's returns actually vary (Azar et al.'s UCBVI-BF idea)."""
+OPTIMISM = ("path", "step")
+"""Where the exploration bonus counts: "path" (UCBVI: Q = r + P V' + b with V' optimistic, so the
+bonuses of a whole path add up) or "step" (the bonus of the pair taken now only; what follows is
+valued by the greedy policy's lower confidence bound, so a subtree full of rarely tried pairs does not
+draw every tour into it)."""
+_LOCAL_MARGIN = 1e-6
+UNTRIED = ("local", "propagate")
+"""How optimism for untried pairs spreads (optimistic mode): "propagate" (Azar et al.: a state with
+an untried allowed action is worth its bound, and that value pulls every path toward it) or "local"
+(an untried action is tried when the robot is in its state, but the state's value is that of its
+best tried action, so exploration is not chased through the tree; docs/learning.md)."""
 Transition = Sequence[Any]
 
 
@@ -109,6 +120,10 @@ class UCBVI:
         stage_counts: bool = False,
         cap_q: bool = True,
         bonus: str = "hoeffding",
+        bonus_scale: float = 1.0,
+        untried: str = "propagate",
+        greedy_pessimism: float = 0.0,
+        optimism: str = "path",
     ) -> None:
         self.n_states = _positive_int(n_states, "n_states")
         self.n_actions = _positive_int(n_actions, "n_actions")
@@ -122,6 +137,18 @@ class UCBVI:
         if bonus not in BONUSES:
             raise ValueError(f"bonus must be one of {', '.join(BONUSES)}, got {bonus!r}")
         self.bonus = bonus
+        if not (isinstance(bonus_scale, (int, float)) and math.isfinite(bonus_scale) and bonus_scale >= 0):
+            raise ValueError(f"bonus_scale must be a finite number >= 0, got {bonus_scale!r}")
+        self.bonus_scale = float(bonus_scale)
+        if untried not in UNTRIED:
+            raise ValueError(f"untried must be one of {', '.join(UNTRIED)}, got {untried!r}")
+        self.untried = untried
+        if not (isinstance(greedy_pessimism, (int, float)) and math.isfinite(greedy_pessimism) and greedy_pessimism >= 0):
+            raise ValueError(f"greedy_pessimism must be a finite number >= 0, got {greedy_pessimism!r}")
+        self.greedy_pessimism = float(greedy_pessimism)
+        if optimism not in OPTIMISM:
+            raise ValueError(f"optimism must be one of {', '.join(OPTIMISM)}, got {optimism!r}")
+        self.optimism = optimism
         if isinstance(reward, str):
             if reward != "observed":
                 raise ValueError(f"reward must be 'observed' or a callable (h, s, a) -> [0, 1], got {reward!r}")
@@ -157,6 +184,7 @@ class UCBVI:
         self._version = 0
         self._greedy_version = -1
         self._greedy_q: list[np.ndarray] = [np.zeros(0) for _ in range(H)]
+        self._greedy_v: list[np.ndarray] = [np.zeros(0) for _ in range(H + 1)]
 
     @classmethod
     def paper(
@@ -179,22 +207,9 @@ class UCBVI:
         actions = self._check_allowed(allowed)
         if self.optimistic_init:
             self._record_allowed(s, actions)
-        stage = self._stages[h]
-        q, unseen, base = self._q[h], self._unseen_q[h], s * self.n_actions
-        n_q = len(q)
-        best = -math.inf
-        ties: list[int] = []
-        bounds = self._bound_rows[self._compact[s]] if s in self._compact else None
-        for a in actions:
-            lp = stage.pair_index.get(base + a)
-            if lp is not None and lp < n_q:
-                value = float(q[lp])
-            else:
-                value = unseen if bounds is None or not self.optimistic_init else min(unseen, float(bounds[a]))
-            if value > best:
-                best, ties = value, [a]
-            elif value == best:
-                ties.append(a)
+        values = self._action_values(h, s, actions, self._q[h])
+        best = max(values.values())
+        ties = [a for a in actions if values[a] == best]
         return ties[0] if len(ties) == 1 else ties[self._rng.randrange(len(ties))]
 
     def greedy(self, h: int, s: int, allowed: Sequence[int]) -> int:
@@ -221,15 +236,30 @@ class UCBVI:
         """Q_h(s, a) with bonus for every action, as used by ``act`` (values of the last optimisation)."""
         h = self._check_h(h)
         s = self._check_state(s, "s")
-        stage, q = self._stages[h], self._q[h]
-        out: dict[int, float] = {}
-        bounds = self._bound_rows[self._compact[s]] if s in self._compact and self.optimistic_init else None
-        for a in range(self.n_actions):
-            lp = stage.pair_index.get(s * self.n_actions + a)
-            if lp is not None and lp < len(q):
-                out[a] = float(q[lp])
+        return self._action_values(h, s, range(self.n_actions), self._q[h])
+
+    def _action_values(self, h: int, s: int, actions: Iterable[int], q: np.ndarray) -> dict[int, float]:
+        """The optimistic Q of each action in s: a tried pair's value, else the untried value."""
+        stage, base, n_q = self._stages[h], s * self.n_actions, len(q)
+        tried: dict[int, float] = {}
+        untried: list[int] = []
+        for a in actions:
+            lp = stage.pair_index.get(base + a)
+            if lp is not None and lp < n_q:
+                tried[a] = float(q[lp])
             else:
-                out[a] = self._unseen_q[h] if bounds is None else min(self._unseen_q[h], float(bounds[a]))
+                untried.append(a)
+        if not untried:
+            return tried
+        value = self._unseen_q[h]
+        bounds = self._bound_rows[self._compact[s]] if self.optimistic_init and s in self._compact else None
+        best_tried = max(tried.values()) if tried and self.untried == "local" else None
+        out = dict(tried)
+        for a in untried:
+            v = value if bounds is None else min(value, float(bounds[a]))
+            if best_tried is not None and self.optimistic_init:
+                v = min(v, best_tried + _LOCAL_MARGIN)  # tried before the rest, worth no more than them
+            out[a] = v
         return out
 
     # ---- learning ---------------------------------------------------------------------------------
@@ -312,6 +342,12 @@ class UCBVI:
         if top < 0:
             return
         n = self._terminal.size
+        if self.optimism == "step":  # the bonus of this step over the greedy values of what follows
+            self._update_greedy()
+            for h in range(self.horizon - 1, -1, -1):
+                self._q[h], _ = self._stage_q(self._stages[h], h, self._greedy_v[h + 1], n, bonus=True)
+            self._dirty_from = -1
+            return
         terminal = self._terminal.view()
         H = self.horizon
         # V_{top+1} is reused; pad it for the states that appeared since it was computed.
@@ -324,7 +360,10 @@ class UCBVI:
             if self.optimistic_init:
                 if untried is None or self.stage_counts:
                     untried = self._untried_value(stage, n)
-                v = np.minimum(np.maximum(best, untried), cap)
+                if self.untried == "local":  # a state some action was tried in is worth its best one
+                    v = np.minimum(np.where(np.isfinite(best), best, untried), cap)
+                else:
+                    v = np.minimum(np.maximum(best, untried), cap)
             else:
                 v = np.minimum(np.maximum(best, 0.0), cap)
             v[terminal] = 0.0
@@ -339,11 +378,18 @@ class UCBVI:
         n = self._terminal.size
         terminal = self._terminal.view()
         v_next = np.zeros(n)
+        self._greedy_v[self.horizon] = v_next
         for h in range(self.horizon - 1, -1, -1):
             q, best = self._stage_q(self._stages[h], h, v_next, n, bonus=False)
+            if self.greedy_pessimism and len(q):
+                stage = self._stages[h]  # a lower confidence bound: a pair seen a few times cannot win by luck
+                q = q - self.greedy_pessimism * np.sqrt(1.0 / stage.pair_count.view())
+                best = np.full(n, -np.inf)
+                np.maximum.at(best, stage.pair_state.view(), q)
             self._greedy_q[h] = q
             v_next = np.minimum(np.maximum(best, 0.0), self._cap[h])
             v_next[terminal] = 0.0
+            self._greedy_v[h] = v_next
         self._greedy_version = self._version
 
     def _stage_q(
@@ -367,7 +413,8 @@ class UCBVI:
             q += stage.pair_reward.view()
         if bonus:
             cap = self._cap[h]
-            q += np.minimum(self._bonus(stage, pairs, weighted, v_seen, expected_v, counts) + cap / (self.sigma * counts), cap)
+            raw = self._bonus(stage, pairs, weighted, v_seen, expected_v, counts) + cap / (self.sigma * counts)
+            q += np.minimum(self.bonus_scale * raw, cap)
             if self.cap_q:  # Azar et al.: no return above H - h (nor above the pair's own bound)
                 np.minimum(q, cap, out=q)
                 if self._bounds:
