@@ -11,10 +11,10 @@ import itertools
 import re
 from dataclasses import dataclass, field
 
-from pnpy.diagnostics import Diagnostic
-from pnpy.guards import Guard
+from pnpy.core.diagnostics import Diagnostic
+from pnpy.core.guards import Guard
 from pnpy.petri.reachability import Reachability, explore
-from pnpy.plan import Plan
+from pnpy.core.plan import Plan
 
 _TRAP_NAME = re.compile(r"^(goal|fail)\w+|^\w+(goal|fail)$", re.IGNORECASE)
 
@@ -136,7 +136,7 @@ def trap_warnings(plan: Plan, vocabulary: set[str] | None = None) -> list[Diagno
                 )
             )
     if vocabulary is not None:
-        from pnpy.knowledge.builtins import parse_builtin
+        from pnpy.core.builtin_conditions import parse_builtin
 
         for tr in plan.transitions:
             unknown = sorted(
@@ -225,7 +225,7 @@ def reachability_warnings(analysis: PlanAnalysis, verbose: bool = False) -> list
 
 
 def _loc(plan: Plan):
-    from pnpy.diagnostics import Location
+    from pnpy.core.diagnostics import Location
 
     return Location(plan.source)
 

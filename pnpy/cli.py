@@ -14,7 +14,7 @@ import sys
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
-from pnpy.diagnostics import Diagnostic, Location, PlanError, display_path
+from pnpy.core.diagnostics import Diagnostic, Location, PlanError, display_path
 
 EXIT_OK, EXIT_ERROR, EXIT_USAGE, EXIT_PLAN_FAILED = 0, 1, 2, 3
 

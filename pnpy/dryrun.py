@@ -12,9 +12,9 @@ import re
 from dataclasses import dataclass, field
 from typing import IO
 
-from pnpy.executable import scripted_factory
-from pnpy.executor import ActionEvent, Executor, PlanEnded
-from pnpy.plan import Plan
+from pnpy.core.executable import scripted_factory
+from pnpy.core.executor import ActionEvent, Executor, PlanEnded
+from pnpy.core.plan import Plan
 
 TRACE_EVENTS = ("start", "end", "interrupt", "resume", "fail")
 

@@ -13,8 +13,8 @@ import os
 from pathlib import Path
 from typing import Callable
 
-from pnpy.diagnostics import Location, PlanError, display_path
-from pnpy.plan import Plan
+from pnpy.core.diagnostics import Location, PlanError, display_path
+from pnpy.core.plan import Plan
 
 MAX_PLAN_BYTES = 16 * 1024 * 1024
 """Plans are hand-written or generated nets: anything bigger is refused, not parsed."""

@@ -11,8 +11,8 @@ from __future__ import annotations
 from pathlib import Path
 from xml.sax.saxutils import escape, quoteattr
 
-from pnpy.diagnostics import Location, PlanError
-from pnpy.plan import Plan, PlanBuilder
+from pnpy.core.diagnostics import Location, PlanError
+from pnpy.core.plan import Plan, PlanBuilder
 from pnpy.xmltree import Node, XmlError, parse_xml
 
 

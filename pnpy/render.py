@@ -10,9 +10,9 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Sequence
 
-from pnpy.diagnostics import Location, PlanError
+from pnpy.core.diagnostics import Location, PlanError
 from pnpy.petri.dot import DotError, render, to_dot
-from pnpy.plan import Plan
+from pnpy.core.plan import Plan
 
 
 def plan_to_dot(plan: Plan, marking: Sequence[int] | None = None) -> str:

@@ -31,11 +31,11 @@ from typing import Any, Callable, Iterable
 from pnpy.actions.adapter import ActionFactory, BoundAction, bind
 from pnpy.actions.bindings import Bindings
 from pnpy.actions.registry import Registry
-from pnpy.clock import Clock
-from pnpy.executor import GOAL, RUNNING, ChoicePolicy, Executor
+from pnpy.core.clock import Clock
+from pnpy.core.executor import GOAL, RUNNING, ChoicePolicy, Executor
 from pnpy.knowledge.kb import KnowledgeBase
 from pnpy.monitors.hub import Monitors
-from pnpy.plan import Plan
+from pnpy.core.plan import Plan
 
 __all__ = ["RunResult", "Runner", "run_plan"]
 

@@ -65,7 +65,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     """The ``run`` command (see the module docstring)."""
     from pnpy.actions.adapter import bind
     from pnpy.actions.bindings import load_bindings
-    from pnpy.clock import VirtualClock, WallClock
+    from pnpy.core.clock import VirtualClock, WallClock
     from pnpy.knowledge.kb import KnowledgeBase
     from pnpy.loader import load_plan
     from pnpy.monitors.console import ConsoleMonitor
@@ -150,7 +150,7 @@ def _learning_session(args: argparse.Namespace, plan: Any, store: Any, sinks: li
             raise _usage(f"--policy {policy}: the plan declares no choice points")
         return None
     if policy == "static" and store is None:
-        return None  # the executor's own policy is the static one (pnpy.choice_defaults)
+        return None  # the executor's own policy is the static one (pnpy.core.choice_defaults)
     if policy in ("ucbvi", "greedy") and store is None:
         raise _usage(f"--policy {policy} needs --store: the learned model is rebuilt from its episodes")
     from pnpy.learning.mdp import Deployment

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import yaml
 
-from pnpy.diagnostics import Location, PlanError
+from pnpy.core.diagnostics import Location, PlanError
 
 POLICIES = ("static", "ucbvi", "greedy", "random")
 """The choice policies, everywhere one is named (settings, command lines, the ROS node)."""

@@ -14,8 +14,8 @@ from pnpy.actions import Action, ActionFailed, Bindings, BoundAction, Param, Thr
 from pnpy.actions.adapter import ActionSpec
 from pnpy.actions.lifecycle import ENDED, FAILED, FINISHED, IDLE, INTERRUPTED, RUNNING, Lifecycle
 from pnpy.actions.params import Args
-from pnpy.clock import VirtualClock
-from pnpy.executor import Executor
+from pnpy.core.clock import VirtualClock
+from pnpy.core.executor import Executor
 from pnpy.loader import load_plan
 from pnpy.monitors import ActionEnded, ActionStarted
 from pnpy.runner import run_plan

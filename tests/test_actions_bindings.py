@@ -9,9 +9,9 @@ import pytest
 
 from pnpy.actions import DEFAULT_TIMEOUT, Action, BindingError, Param, Registry, RegistryError, bind, parse_bindings
 from pnpy.actions.bindings import load_bindings
-from pnpy.diagnostics import Location
+from pnpy.core.diagnostics import Location
 from pnpy.loader import load_plan
-from pnpy.plan import PlanBuilder
+from pnpy.core.plan import PlanBuilder
 
 REPO = Path(__file__).resolve().parents[1]
 FIXTURES = Path(__file__).parent / "fixtures" / "run"

@@ -10,9 +10,9 @@ from typing import Any
 import pytest
 
 from pnpy.actions import Action, Bindings, bind
-from pnpy.clock import VirtualClock
-from pnpy.executor import ActionEvent, Executor
-from pnpy.guards import parse_guard
+from pnpy.core.clock import VirtualClock
+from pnpy.core.executor import ActionEvent, Executor
+from pnpy.core.guards import parse_guard
 from pnpy.knowledge import CallableSource, DictSource, KnowledgeBase, PushSource, parse_builtin
 from pnpy.loader import load_plan
 from pnpy.runner import run_plan

@@ -6,8 +6,8 @@ import subprocess
 import sys
 
 CORE = [
-    "pnpy.petri.net", "pnpy.petri.reachability", "pnpy.plan", "pnpy.loader", "pnpy.pnml", "pnpy.yamlplan",
-    "pnpy.exec_rules", "pnpy.executor", "pnpy.runner", "pnpy.actions", "pnpy.knowledge.kb", "pnpy.monitors",
+    "pnpy.petri.net", "pnpy.petri.reachability", "pnpy.core.plan", "pnpy.loader", "pnpy.pnml", "pnpy.yamlplan",
+    "pnpy.exec_rules", "pnpy.core.executor", "pnpy.runner", "pnpy.actions", "pnpy.knowledge.kb", "pnpy.monitors",
     "pnpy.learning", "pnpy.learning.session", "pnpy.learning.store", "pnpy.museum.study", "pnpy.museum.sim",
     "pnpy.report.metrics", "pnpy.engagement", "pnpy.ros", "pnpy.cli",
 ]

@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from pnpy.diagnostics import PlanError
+from pnpy.core.diagnostics import PlanError
 from pnpy.exec_rules import (
     ActionPattern,
     Ending,
@@ -18,7 +18,7 @@ from pnpy.exec_rules import (
     parse_rules_yaml,
     sidecar_rule_files,
 )
-from pnpy.guards import TRUE, parse_guard
+from pnpy.core.guards import TRUE, parse_guard
 
 # -- the model ------------------------------------------------------------------------------
 

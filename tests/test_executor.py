@@ -6,8 +6,8 @@ import pytest
 
 from conftest import FIXTURES
 from pnpy.dryrun import dry_run
-from pnpy.executable import ScriptedExecutable, scripted_factory
-from pnpy.executor import ActionEvent, Choice, Executor, PlanEnded, TransitionFired
+from pnpy.core.executable import ScriptedExecutable, scripted_factory
+from pnpy.core.executor import ActionEvent, Choice, Executor, PlanEnded, TransitionFired
 from pnpy.loader import load_plan
 
 PNML = FIXTURES / "pnml"
@@ -156,8 +156,8 @@ def test_stop_interrupts_running_actions() -> None:
 
 
 def test_an_action_whose_token_is_taken_without_a_call_is_released() -> None:
-    from pnpy.diagnostics import Location
-    from pnpy.plan import PlanBuilder
+    from pnpy.core.diagnostics import Location
+    from pnpy.core.plan import PlanBuilder
 
     loc = Location("t.pnml")
     b = PlanBuilder("rel", "t.pnml")
@@ -184,8 +184,8 @@ def test_an_action_whose_token_is_taken_without_a_call_is_released() -> None:
 
 
 def test_an_executable_that_cannot_be_made_has_failed() -> None:
-    from pnpy.diagnostics import Location
-    from pnpy.plan import PlanBuilder
+    from pnpy.core.diagnostics import Location
+    from pnpy.core.plan import PlanBuilder
 
     loc = Location("t.pnml")
     b = PlanBuilder("mk", "t.pnml")
@@ -234,7 +234,7 @@ def test_an_exception_while_stopping_is_an_error_event_and_a_log_line(caplog) ->
     """`Executor._call` never swallows an error, also when the plan is being stopped."""
     import logging
 
-    from pnpy.executor import ActionEvent, Executor
+    from pnpy.core.executor import ActionEvent, Executor
     from pnpy.yamlplan import read_yaml_plan
 
     plan = read_yaml_plan(b"plan: p\nsteps: [move, goal]\n", "p.yaml")

@@ -10,9 +10,9 @@ import pytest
 
 from conftest import run_cli
 from pnpy.actions import Action, Bindings
-from pnpy.clock import VirtualClock
+from pnpy.core.clock import VirtualClock
 from pnpy.dryrun import dry_run
-from pnpy.executor import failure_handled_places
+from pnpy.core.executor import failure_handled_places
 from pnpy.loader import load_plan
 from pnpy.runner import run_plan
 

@@ -16,7 +16,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from pnpy.guards import (
+from pnpy.core.guards import (
     ATOM_PATTERN,
     FALSE,
     MAX_DEPTH,

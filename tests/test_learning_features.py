@@ -6,8 +6,8 @@ from __future__ import annotations
 import pytest
 from yamlplan_helpers import error_of, plan_of
 
-from pnpy.executable import scripted_factory
-from pnpy.executor import Executor
+from pnpy.core.executable import scripted_factory
+from pnpy.core.executor import Executor
 from pnpy.learning.mdp import Deployment, MdpState
 from pnpy.learning.session import LearningSession
 

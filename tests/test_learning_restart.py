@@ -63,7 +63,7 @@ import json, random, sys
 
 sys.path.insert(0, sys.argv[4])
 from test_learning_restart import counts_digest, q_digest
-from pnpy.executor import ActionEvent
+from pnpy.core.executor import ActionEvent
 from pnpy.learning.mdp import load_deployment
 from pnpy.learning.session import LearningSession
 from pnpy.learning.store import EpisodeStore

@@ -7,8 +7,8 @@ from pathlib import Path
 import pytest
 
 from conftest import ROOT
-from pnpy.executable import scripted_factory
-from pnpy.executor import Choice, Executor
+from pnpy.core.executable import scripted_factory
+from pnpy.core.executor import Choice, Executor
 from pnpy.learning.mdp import load_deployment
 from pnpy.learning.session import LearningSession, state_from_key
 from pnpy.learning.store import EpisodeStore

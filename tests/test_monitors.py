@@ -11,7 +11,7 @@ from typing import Any
 import pytest
 
 from pnpy.actions import Action, Bindings, load_bindings
-from pnpy.clock import VirtualClock
+from pnpy.core.clock import VirtualClock
 from pnpy.engagement.base import EngagementSample, ScriptedSource
 from pnpy.learning.store import EpisodeStore
 from pnpy.loader import load_plan

@@ -9,8 +9,8 @@ from hypothesis import strategies as st
 
 from conftest import FIXTURES
 from pnpy.loader import load_plan
-from pnpy.plan import PlanBuilder
-from pnpy.diagnostics import Location
+from pnpy.core.plan import PlanBuilder
+from pnpy.core.diagnostics import Location
 from pnpy.pnml import read_pnml, write_pnml
 
 PNML = FIXTURES / "pnml"

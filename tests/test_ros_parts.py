@@ -15,9 +15,9 @@ import pytest
 pytest.importorskip("rclpy")
 
 from pnpy.actions.bindings import BindingError  # noqa: E402
-from pnpy.clock import VirtualClock  # noqa: E402
-from pnpy.executable import scripted_factory  # noqa: E402
-from pnpy.executor import Executor  # noqa: E402
+from pnpy.core.clock import VirtualClock  # noqa: E402
+from pnpy.core.executable import scripted_factory  # noqa: E402
+from pnpy.core.executor import Executor  # noqa: E402
 from pnpy.knowledge.kb import KnowledgeBase  # noqa: E402
 from pnpy.loader import load_plan  # noqa: E402
 from pnpy.ros.bindings import parse_ros_bindings  # noqa: E402
@@ -413,7 +413,7 @@ def test_plans_are_found_by_name_file_or_instance() -> None:
     assert folder.find("death").name == "death"
     assert folder.find("tour.yaml#tools").name == "tools"
     assert folder.find(str(PLANS / "hang.yaml")).name == "hang"
-    from pnpy.diagnostics import PlanError
+    from pnpy.core.diagnostics import PlanError
 
     with pytest.raises(PlanError, match="no plan named 'nowhere'.*death"):
         folder.find("nowhere")

@@ -13,7 +13,7 @@ import pytest
 
 from pnpy.actions import Action, Bindings
 from pnpy.cli import main
-from pnpy.clock import VirtualClock, WallClock
+from pnpy.core.clock import VirtualClock, WallClock
 from pnpy.learning.store import EpisodeStore
 from pnpy.loader import load_plan
 from pnpy.monitors import read_jsonl

@@ -6,8 +6,8 @@ from __future__ import annotations
 from yamlplan_helpers import plan_of, run, shape
 
 from pnpy.dryrun import WindowConditions
-from pnpy.executable import scripted_factory
-from pnpy.executor import Choice, Executor
+from pnpy.core.executable import scripted_factory
+from pnpy.core.executor import Choice, Executor
 
 MORE = """
 conditions: [visitorAsked]

@@ -6,7 +6,7 @@ from __future__ import annotations
 import pytest
 from yamlplan_helpers import error_of
 
-from pnpy.diagnostics import PlanError
+from pnpy.core.diagnostics import PlanError
 from pnpy.yamlplan import read_yaml_plan
 
 CASES = {

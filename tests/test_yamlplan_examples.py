@@ -15,7 +15,7 @@ import pytest
 import yaml
 from yamlplan_helpers import run
 
-from pnpy.diagnostics import PlanError
+from pnpy.core.diagnostics import PlanError
 from pnpy.loader import load_plan
 from pnpy.pnml import read_pnml, write_pnml
 from pnpy.yamlplan import read_yaml_plan, read_yaml_plans, yaml_plan_instances

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 from yamlplan_helpers import error_of, plan_of, run, shape, write
 
-from pnpy.diagnostics import PlanError
+from pnpy.core.diagnostics import PlanError
 from pnpy.loader import load_plan
 from pnpy.yamlplan import read_yaml_plan
 

@@ -7,9 +7,9 @@ from pathlib import Path
 
 import pytest
 
-from pnpy.diagnostics import PlanError
+from pnpy.core.diagnostics import PlanError
 from pnpy.dryrun import dry_run
-from pnpy.plan import Plan
+from pnpy.core.plan import Plan
 from pnpy.yamlplan import read_yaml_plan, read_yaml_plans
 
 Shape = list[tuple[str, tuple[str, ...], tuple[str, ...]]]

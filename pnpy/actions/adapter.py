@@ -32,9 +32,9 @@ from pnpy.actions.lifecycle import (
 )
 from pnpy.actions.params import Args, ParamError, check_args, param_specs
 from pnpy.actions.registry import Registry, RegistryError, find_actions_dirs
-from pnpy.clock import Clock, VirtualClock
-from pnpy.diagnostics import Location
-from pnpy.plan import Plan, PlanPlace, action_name_parts
+from pnpy.core.clock import Clock, VirtualClock
+from pnpy.core.diagnostics import Location
+from pnpy.core.plan import Plan, PlanPlace, action_name_parts
 
 __all__ = ["DEFAULT_TIMEOUT", "ActionFactory", "ActionSpec", "BoundAction", "bind"]
 

@@ -31,7 +31,7 @@ from dataclasses import dataclass, field
 from typing import Any, ClassVar, Mapping
 
 from pnpy.actions.params import Args
-from pnpy.clock import Clock, VirtualClock
+from pnpy.core.clock import Clock, VirtualClock
 
 __all__ = ["Action", "ActionContext", "ActionFailed", "Outcome", "ThreadedAction", "default_action_name"]
 

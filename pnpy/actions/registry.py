@@ -29,7 +29,7 @@ from types import ModuleType
 from typing import Iterable
 
 from pnpy.actions.api import Action, ThreadedAction, default_action_name
-from pnpy.diagnostics import Location, display_path
+from pnpy.core.diagnostics import Location, display_path
 
 __all__ = ["ENTRY_POINT_GROUP", "Registry", "RegistryError", "find_actions_dirs"]
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import re
 
-from pnpy.diagnostics import Location, PlanError
+from pnpy.core.diagnostics import Location, PlanError
 from pnpy.exec_rules.model import (
     ENDING_WORDS,
     ActionPattern,
@@ -23,7 +23,7 @@ from pnpy.exec_rules.model import (
     parse_ending_word,
     parse_recovery_action,
 )
-from pnpy.guards import TRUE, Guard, GuardSyntaxError, parse_guard
+from pnpy.core.guards import TRUE, Guard, GuardSyntaxError, parse_guard
 
 _STARRED = re.compile(r"\*([^\s*]*)\*")
 _RECOVERY_ITEM = re.compile(r"(?:fail_plan|goal)\s*(?::\s*[^\s;()]+|\(\s*[^\s;()]+\s*\))|[^;\s]+")

@@ -12,8 +12,8 @@ import re
 from dataclasses import dataclass, field
 from fnmatch import fnmatchcase
 
-from pnpy.diagnostics import Location
-from pnpy.guards import FALSE, TRUE, Guard, Not
+from pnpy.core.diagnostics import Location
+from pnpy.core.guards import FALSE, TRUE, Guard, Not
 
 RULE_KINDS = ("during", "before", "after", "failure")
 """during: interrupt the running action; before: precondition at start; after: postcondition

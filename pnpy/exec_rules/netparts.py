@@ -11,8 +11,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Protocol
 
-from pnpy.diagnostics import Location
-from pnpy.plan import PlanBuilder
+from pnpy.core.diagnostics import Location
+from pnpy.core.plan import PlanBuilder
 
 
 class NetSink(Protocol):

@@ -12,9 +12,9 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass
 
-from pnpy.diagnostics import Location, PlanError
-from pnpy.labels import LabelError, PlaceLabel, TransitionLabel, parse_place_label, parse_transition_label
-from pnpy.plan import PlanBuilder
+from pnpy.core.diagnostics import Location, PlanError
+from pnpy.core.labels import LabelError, PlaceLabel, TransitionLabel, parse_place_label, parse_transition_label
+from pnpy.core.plan import PlanBuilder
 
 _WAIT = re.compile(r"wait_\d+")
 

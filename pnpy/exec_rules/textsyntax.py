@@ -18,10 +18,10 @@ import bisect
 import re
 from dataclasses import dataclass
 
-from pnpy.diagnostics import Location, PlanError
+from pnpy.core.diagnostics import Location, PlanError
 from pnpy.exec_rules.er import parse_inline_rule
 from pnpy.exec_rules.model import NAME_RE, Rule, RuleSyntaxError
-from pnpy.guards import Guard, GuardSyntaxError, parse_guard
+from pnpy.core.guards import Guard, GuardSyntaxError, parse_guard
 
 # -- syntax tree ----------------------------------------------------------------------------
 

@@ -23,7 +23,7 @@ from dataclasses import replace
 
 import yaml
 
-from pnpy.diagnostics import Location, PlanError
+from pnpy.core.diagnostics import Location, PlanError
 from pnpy.exec_rules.er import parse_condition, parse_recovery
 from pnpy.exec_rules.model import (
     ENDING_WORDS,
@@ -36,7 +36,7 @@ from pnpy.exec_rules.model import (
     parse_ending_word,
     parse_recovery_action,
 )
-from pnpy.guards import TRUE, Guard
+from pnpy.core.guards import TRUE, Guard
 
 KIND_KEYS = {"during": "during", "before": "before", "after": "after", "on_failure": "failure"}
 RULE_KEYS = (*KIND_KEYS, "if", "require", "ensure", "on", "do", "name")

@@ -1,7 +1,7 @@
 """The knowledge base guards read: fluents, events with a time to live, built-in time conditions
 and pluggable sources. See docs/actions.md ("Conditions")."""
 
-from pnpy.knowledge.builtins import ActionClock, parse_builtin
+from pnpy.core.builtin_conditions import ActionClock, parse_builtin
 from pnpy.knowledge.kb import KnowledgeBase
 from pnpy.knowledge.sources import CallableSource, DictSource, PushSource, guard_source
 

@@ -3,7 +3,7 @@
 An atom's value is looked up, once per step, in this order:
 
 1. built-ins: ``timeout_<action>_<sec>``, ``<action>.elapsed>SEC`` / ``<action>.elapsed<SEC``
-   (`pnpy.knowledge.builtins`), on the run's clock;
+   (`pnpy.core.builtin_conditions`), on the run's clock;
 2. events: an event that was posted and has not expired is true, and is *consumed* by the step
    that reads it (it is gone from the next step on); a known event that is not pending is false;
 3. fluents: true, false or unknown (None); a fluent older than its staleness limit is unknown;
@@ -11,7 +11,7 @@ An atom's value is looked up, once per step, in this order:
    a source that raises or blocks counts as unknown;
 5. otherwise unknown -- or false with ``closed_world=True``.
 
-Unknown is a value of its own: the guard language (Kleene logic, `pnpy.guards`) makes a guard
+Unknown is a value of its own: the guard language (Kleene logic, `pnpy.core.guards`) makes a guard
 over an unknown atom not hold, so neither ``[obstacle]`` nor ``[not obstacle]`` fires until
 someone knows. Values are frozen for the length of a step (sub-plans stepping inside their
 parent's step see the same values, and consume the same events). ``set``, ``forget`` and
@@ -25,8 +25,8 @@ import math
 import threading
 from typing import Any, Iterable
 
-from pnpy.clock import Clock, VirtualClock
-from pnpy.knowledge.builtins import ActionClock, Builtin, parse_builtin
+from pnpy.core.clock import Clock, VirtualClock
+from pnpy.core.builtin_conditions import ActionClock, Builtin, parse_builtin
 from pnpy.knowledge.sources import Source, guard_source
 
 __all__ = ["KnowledgeBase"]

@@ -40,7 +40,7 @@ try:
 except ImportError as exc:  # pragma: no cover - depends on the installed extras
     raise ImportError("pnpy.learning.gym_env needs gymnasium: pip install 'pnpy[gym]'") from exc
 
-from pnpy.executor import Executor
+from pnpy.core.executor import Executor
 from pnpy.learning.mdp import LEVELS, Deployment, MdpState
 from pnpy.learning.session import LearningSession, Step
 from pnpy.runner import INTERRUPTED, STEP_LIMIT, TIME_LIMIT

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 from typing import Callable, Iterable, Sequence
 
 from pnpy.learning.space import ActionGraph, action_graph, horizon, option_starts, return_bounds, successor_table
-from pnpy.plan import Plan
+from pnpy.core.plan import Plan
 
 LEVELS = ("LOW", "MEDIUM", "HIGH")
 NO_TERMINAL = "none"

@@ -22,8 +22,8 @@ import random
 from dataclasses import dataclass, replace
 from typing import Any, Callable, Protocol
 
-from pnpy.choice_defaults import PlanDefaults, StaticChoice, choice_point_of, static_default
-from pnpy.executor import ActionEvent, Choice, Executor, PlanEnded, TransitionFired
+from pnpy.core.choice_defaults import PlanDefaults, StaticChoice, choice_point_of, static_default
+from pnpy.core.executor import ActionEvent, Choice, Executor, PlanEnded, TransitionFired
 from pnpy.learning.mdp import NO_TERMINAL, Deployment, MdpState
 from pnpy.learning.ucbvi import UCBVI
 from pnpy.settings import POLICIES, LearnerConfig

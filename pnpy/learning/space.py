@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 
 from pnpy.petri.net import Marking
 from pnpy.petri.reachability import Reachability, explore
-from pnpy.plan import Plan
+from pnpy.core.plan import Plan
 
 
 def starts_of(plan: Plan, actions: set[str]) -> dict[int, str]:

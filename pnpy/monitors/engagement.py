@@ -26,7 +26,7 @@ from collections import deque
 from dataclasses import dataclass
 from typing import Any, Callable
 
-from pnpy.clock import Clock
+from pnpy.core.clock import Clock
 from pnpy.engagement.base import EngagementSample, EngagementSource
 from pnpy.monitors.events import (
     ActionEnded,

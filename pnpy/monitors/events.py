@@ -1,6 +1,6 @@
 """The run's events, as monitors see them: timed, named, and carrying changes, not snapshots.
 
-The executor emits bare events (`pnpy.executor.StepStarted`, ``TransitionFired``,
+The executor emits bare events (`pnpy.core.executor.StepStarted`, ``TransitionFired``,
 ``ActionEvent``, ``PlanEnded``) with step numbers and indices. The `Monitors` hub
 (`pnpy.monitors.hub`) turns them into these: every event has the clock time ``t``, places and
 transitions are named by their ids, an action's end says why it ended, and the marking is

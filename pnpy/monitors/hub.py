@@ -17,8 +17,8 @@ import logging
 from collections import deque
 from typing import Any, Iterable
 
-from pnpy.clock import Clock
-from pnpy.executor import ActionEvent, Executor, PlanEnded, StepStarted, SubPlanExecutable, TransitionFired
+from pnpy.core.clock import Clock
+from pnpy.core.executor import ActionEvent, Executor, PlanEnded, StepStarted, SubPlanExecutable, TransitionFired
 from pnpy.monitors.events import (
     ActionEnded,
     ActionError,

@@ -27,7 +27,7 @@ import statistics as stats_mod
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 
-from pnpy.diagnostics import PlanError
+from pnpy.core.diagnostics import PlanError
 from pnpy.museum.exhibits import ExhibitMap, load_exhibits
 from pnpy.museum.trace import TourTrace
 from pnpy.museum.visitor import DEFAULT_MODEL, LEVELS, VisitorModel, level_of, visitor_model_for_map

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from pnpy.actions.located_yaml import Node, load_located
-from pnpy.diagnostics import Location, PlanError
+from pnpy.core.diagnostics import Location, PlanError
 
 __all__ = [
     "ACTION_KINDS",

@@ -35,7 +35,7 @@ def _usage(parser: argparse.ArgumentParser) -> int:
 
 def cmd_best_fixed(args: argparse.Namespace) -> int:
     from pnpy.cli import UsageError
-    from pnpy.diagnostics import PlanError
+    from pnpy.core.diagnostics import PlanError
     from pnpy.museum.reference import reference_for
     from pnpy.museum.visitor import VisitorModelError
 

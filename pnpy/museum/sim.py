@@ -17,7 +17,7 @@ from typing import Any
 from pathlib import Path
 
 from pnpy.actions.bindings import Bindings, load_bindings
-from pnpy.clock import VirtualClock
+from pnpy.core.clock import VirtualClock
 from pnpy.knowledge.kb import KnowledgeBase
 from pnpy.learning.session import LearningSession, MonitorRecords
 from pnpy.monitors.engagement import EngagementMonitor

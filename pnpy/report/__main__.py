@@ -6,7 +6,7 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from pnpy.diagnostics import PlanError
+from pnpy.core.diagnostics import PlanError
 from pnpy.learning.store import EpisodeStore, StoreError
 from pnpy.report.figures import format_table, write_figures
 from pnpy.report.metrics import ReportError, exploration, load_tours, phase_table

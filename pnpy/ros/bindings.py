@@ -23,7 +23,7 @@ from pnpy.actions.bindings import (
     read_bindings_text,
 )
 from pnpy.actions.located_yaml import Node, YamlLocError, load_located
-from pnpy.diagnostics import Location
+from pnpy.core.diagnostics import Location
 from pnpy.ros.actions import Endpoint, action_class
 from pnpy.ros.config import RosConfig, parse_ros_section
 

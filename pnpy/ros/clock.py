@@ -18,7 +18,7 @@ __all__ = ["RosClock"]
 
 
 class RosClock:
-    """A `pnpy.clock.Clock` driven by a node's clock and a ROS timer."""
+    """A `pnpy.core.clock.Clock` driven by a node's clock and a ROS timer."""
 
     def __init__(self, node: Any, rate: float, callback_group: Any = None) -> None:
         if not rate > 0:

@@ -38,7 +38,7 @@ from typing import Any, Mapping
 from pnpy.actions.bindings import BindingError
 from pnpy.actions.located_yaml import Node
 from pnpy.actions.params import REQUIRED
-from pnpy.diagnostics import Location
+from pnpy.core.diagnostics import Location
 from pnpy.ros.expr import ExprError, FieldTest, parse_test, parse_topic_test
 from pnpy.ros.interfaces import (
     FieldInfo,

@@ -17,7 +17,7 @@ import logging
 import math
 from typing import Any, Callable
 
-from pnpy.diagnostics import Location
+from pnpy.core.diagnostics import Location
 from pnpy.engagement.base import CallbackSource, EngagementSample
 from pnpy.ros.config import EngagementConfig
 from pnpy.ros.expr import read_path

@@ -16,10 +16,10 @@ import logging
 import threading
 from typing import Any, Callable, Iterable
 
-from pnpy.choice_defaults import PlanDefaults
-from pnpy.executor import Executor, StepStarted
+from pnpy.core.choice_defaults import PlanDefaults
+from pnpy.core.executor import Executor, StepStarted
 from pnpy.learning.session import POLICIES, LearningSession, MonitorRecords
-from pnpy.plan import Plan
+from pnpy.core.plan import Plan
 from pnpy.settings import LearnerConfig
 
 __all__ = ["POLICIES", "PlanDefaults", "PolicyControl", "PolicySwitcher"]

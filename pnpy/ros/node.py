@@ -39,8 +39,8 @@ from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
-from pnpy.diagnostics import PlanError
-from pnpy.plan import Plan
+from pnpy.core.diagnostics import PlanError
+from pnpy.core.plan import Plan
 from pnpy.ros.bindings import RosBindings, load_ros_bindings
 from pnpy.ros.learning import POLICIES, PolicyControl
 from pnpy.ros.plans import PlanFolder

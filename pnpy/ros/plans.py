@@ -13,9 +13,9 @@ from __future__ import annotations
 import logging
 from pathlib import Path
 
-from pnpy.diagnostics import Location, PlanError, display_path
+from pnpy.core.diagnostics import Location, PlanError, display_path
 from pnpy.loader import PLAN_EXTENSIONS, load_plans
-from pnpy.plan import Plan
+from pnpy.core.plan import Plan
 
 __all__ = ["PlanFolder"]
 

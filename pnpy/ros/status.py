@@ -22,7 +22,7 @@ import json
 import math
 from typing import Any, Callable
 
-from pnpy.executor import SubPlanExecutable
+from pnpy.core.executor import SubPlanExecutable
 from pnpy.monitors.events import RunEnded, RunStarted, StepDone, to_dict
 
 __all__ = ["StatusSink", "active_places_text", "dumps"]

@@ -23,11 +23,11 @@ from typing import Any, Callable, Iterable
 
 from pnpy.actions.adapter import ActionFactory, bind
 from pnpy.actions.bindings import BindingError
-from pnpy.clock import Clock, VirtualClock
-from pnpy.diagnostics import PlanError
+from pnpy.core.clock import Clock, VirtualClock
+from pnpy.core.diagnostics import PlanError
 from pnpy.knowledge.kb import KnowledgeBase
 from pnpy.monitors.engagement import EngagementMonitor
-from pnpy.plan import Plan
+from pnpy.core.plan import Plan
 from pnpy.ros.bindings import RosBindings
 from pnpy.ros.learning import PolicyControl, PolicySwitcher
 from pnpy.ros.plans import PlanFolder

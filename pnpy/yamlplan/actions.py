@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING, Any
 
 import yaml
 
-from pnpy.guards import And, Atom, Guard, Not
+from pnpy.core.guards import And, Atom, Guard, Not
 from pnpy.yamlplan.nodes import (
     Map,
     construct,

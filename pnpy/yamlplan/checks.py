@@ -7,9 +7,9 @@ no condition sequence produces) only for choices made of `once` options alone.
 
 from __future__ import annotations
 
-from pnpy.diagnostics import Diagnostic
+from pnpy.core.diagnostics import Diagnostic
 from pnpy.petri.reachability import Reachability, explore
-from pnpy.plan import Plan
+from pnpy.core.plan import Plan
 
 MAX_MARKINGS = 50_000
 

@@ -23,8 +23,8 @@ from typing import TYPE_CHECKING
 
 import yaml
 
-from pnpy.diagnostics import Location
-from pnpy.guards import Guard
+from pnpy.core.diagnostics import Location
+from pnpy.core.guards import Guard
 from pnpy.yamlplan import actions
 from pnpy.yamlplan.nodes import (
     Map,

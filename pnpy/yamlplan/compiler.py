@@ -25,8 +25,8 @@ from typing import Callable
 
 import yaml
 
-from pnpy.diagnostics import Location, PlanError
-from pnpy.guards import (
+from pnpy.core.diagnostics import Location, PlanError
+from pnpy.core.guards import (
     Guard,
     GuardSyntaxError,
     Not,
@@ -34,7 +34,7 @@ from pnpy.guards import (
     internal_condition,
     parse_guard,
 )
-from pnpy.knowledge.builtins import parse_builtin
+from pnpy.core.builtin_conditions import parse_builtin
 from pnpy.yamlplan import actions, choices
 from pnpy.yamlplan.netir import IRNet
 from pnpy.yamlplan.nodes import (

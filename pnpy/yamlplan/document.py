@@ -15,9 +15,9 @@ from typing import Any
 
 import yaml
 
-from pnpy.diagnostics import Location, PlanError
-from pnpy.guards import internal_condition, is_atom
-from pnpy.plan import ChoicePointSpec, Plan, PlanBuilder
+from pnpy.core.diagnostics import Location, PlanError
+from pnpy.core.guards import internal_condition, is_atom
+from pnpy.core.plan import ChoicePointSpec, Plan, PlanBuilder
 from pnpy.pnml import plan_name_from_path
 from pnpy.yamlplan.checks import choice_runout_warnings
 from pnpy.yamlplan.choices import ChoiceRecord

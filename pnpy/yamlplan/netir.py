@@ -19,9 +19,9 @@ import re
 from dataclasses import dataclass, field
 from typing import Any
 
-from pnpy.diagnostics import Location
-from pnpy.guards import Guard
-from pnpy.plan import PlanBuilder
+from pnpy.core.diagnostics import Location
+from pnpy.core.guards import Guard
+from pnpy.core.plan import PlanBuilder
 
 
 @dataclass

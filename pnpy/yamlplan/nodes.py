@@ -14,7 +14,7 @@ from typing import Any
 
 import yaml
 
-from pnpy.diagnostics import Location, PlanError
+from pnpy.core.diagnostics import Location, PlanError
 
 STR = "tag:yaml.org,2002:str"
 INT = "tag:yaml.org,2002:int"

@@ -6,8 +6,8 @@ from dataclasses import dataclass
 
 import yaml
 
-from pnpy.diagnostics import Location
-from pnpy.guards import Guard
+from pnpy.core.diagnostics import Location
+from pnpy.core.guards import Guard
 from pnpy.yamlplan.netir import IRNet
 
 

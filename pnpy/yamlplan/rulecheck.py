@@ -8,9 +8,9 @@ must be declared; its condition reads atoms `conditions:` must declare; a named 
 
 from __future__ import annotations
 
-from pnpy.diagnostics import Location, PlanError
+from pnpy.core.diagnostics import Location, PlanError
 from pnpy.exec_rules.model import RecoveryAction, Rule
-from pnpy.guards import internal_condition
+from pnpy.core.guards import internal_condition
 from pnpy.yamlplan.nodes import did_you_mean
 from pnpy.yamlplan.pieces import Vocabulary
 from pnpy.yamlplan.syntax import BUILTIN_ACTIONS, EXECUTABLE, MAX_NAME_LENGTH, clip
@@ -47,7 +47,7 @@ def _check_condition(rule: Rule, vocabulary: Vocabulary) -> None:
     declared = vocabulary.conditions
     if declared is None:
         return
-    from pnpy.knowledge.builtins import parse_builtin
+    from pnpy.core.builtin_conditions import parse_builtin
 
     for atom in sorted(rule.condition.atoms()):
         if internal_condition(atom) or atom in declared or parse_builtin(atom) is not None:

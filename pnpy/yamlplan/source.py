@@ -16,7 +16,7 @@ from typing import Iterator
 
 import yaml
 
-from pnpy.diagnostics import Location, PlanError
+from pnpy.core.diagnostics import Location, PlanError
 from pnpy.yamlplan.nodes import fail
 
 STANDARD_TAG = "tag:yaml.org,2002:"

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import re
 
-from pnpy.labels import CALL_KINDS
+from pnpy.core.labels import CALL_KINDS
 
 TOP_LEVEL_KEYS = (
     "plan",

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import yaml
 
-from pnpy.diagnostics import PlanError
+from pnpy.core.diagnostics import PlanError
 from pnpy.yamlplan.nodes import (
     STR,
     Map,

@@ -24,10 +24,10 @@ import logging
 from dataclasses import dataclass
 from typing import Callable, Iterable, Protocol
 
-from pnpy.choice_defaults import PlanDefaults
-from pnpy.executable import Executable, ExecutableFactory
+from pnpy.core.choice_defaults import PlanDefaults
+from pnpy.core.executable import Executable, ExecutableFactory
 from pnpy.petri.net import TokenGame
-from pnpy.plan import Plan, PlanTransition
+from pnpy.core.plan import Plan, PlanTransition
 
 log = logging.getLogger("pnpy.executor")
 

@@ -11,9 +11,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-from pnpy.diagnostics import Diagnostic, Location, PlanError
-from pnpy.guards import Guard, GuardSyntaxError, internal_condition, parse_guard
-from pnpy.labels import (
+from pnpy.core.diagnostics import Diagnostic, Location, PlanError
+from pnpy.core.guards import Guard, GuardSyntaxError, internal_condition, parse_guard
+from pnpy.core.labels import (
     Call,
     LabelError,
     PlaceLabel,

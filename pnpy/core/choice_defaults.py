@@ -14,10 +14,10 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import TYPE_CHECKING
 
-from pnpy.plan import ChoicePointSpec
+from pnpy.core.plan import ChoicePointSpec
 
 if TYPE_CHECKING:
-    from pnpy.executor import Choice
+    from pnpy.core.executor import Choice
 
 __all__ = ["PlanDefaults", "StaticChoice", "choice_point_of", "static_default"]
 
@@ -60,7 +60,7 @@ def static_default(choice: "Choice") -> int | None:
 
 
 def _holds(guard_text: str, choice: "Choice") -> bool:
-    from pnpy.guards import parse_guard
+    from pnpy.core.guards import parse_guard
 
     guard = _GUARDS.get(guard_text)
     if guard is None:
