@@ -18,7 +18,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from pnpy.core.diagnostics import Location  # noqa: E402
 from pnpy.core.plan import PlanBuilder  # noqa: E402
-from pnpy.pnml import read_pnml, write_pnml  # noqa: E402
+from pnpy.formats.pnml import read_pnml, write_pnml  # noqa: E402
 
 GOAL_SECONDS = 0.2
 

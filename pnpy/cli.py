@@ -58,7 +58,7 @@ def _positive_int(text: str) -> int:
 
 def plan_files(paths: Sequence[str]) -> list[Path]:
     """Plan files named on the command line, directories expanded file by file."""
-    from pnpy.loader import PLAN_EXTENSIONS
+    from pnpy.formats.files import PLAN_EXTENSIONS
 
     files: list[Path] = []
     for raw in paths:
@@ -77,8 +77,8 @@ def plan_specs(path: Path) -> list[str]:
     """What to validate in one file: the file, or each instance of a YAML template."""
     if path.suffix.lower() in (".yaml", ".yml") and "#" not in str(path):
         try:
-            from pnpy.loader import read_plan_bytes
-            from pnpy.yamlplan import yaml_plan_instances
+            from pnpy.formats.files import read_plan_bytes
+            from pnpy.formats.yamlplan import yaml_plan_instances
 
             names = yaml_plan_instances(read_plan_bytes(path), display_path(path))
         except PlanError:
@@ -94,7 +94,7 @@ def validate_file(
     """All diagnostics of one plan (load errors included); `verbose` adds the notes on every
     conflict, action exits and declared choice points included."""
     from pnpy.analysis import analyse, reachability_warnings, trap_warnings
-    from pnpy.loader import load_plan
+    from pnpy.formats.loader import load_plan
 
     try:
         plan = load_plan(path)
@@ -161,7 +161,7 @@ def cmd_analyze(args: argparse.Namespace) -> int:
         is_action_exit,
         is_declared,
     )
-    from pnpy.loader import load_plan
+    from pnpy.formats.loader import load_plan
 
     plan = load_plan(args.plan)
     a = analyse(plan, args.max_markings)
@@ -224,7 +224,7 @@ def analysis_json(a) -> dict:
 
 
 def cmd_render(args: argparse.Namespace) -> int:
-    from pnpy.loader import load_plan
+    from pnpy.formats.loader import load_plan
     from pnpy.render import render_plan
 
     plan = load_plan(args.plan)
@@ -253,8 +253,8 @@ def parse_marking(plan, text: str) -> list[int]:
 
 
 def cmd_convert(args: argparse.Namespace) -> int:
-    from pnpy.loader import load_plan
-    from pnpy.pnml import write_pnml
+    from pnpy.formats.loader import load_plan
+    from pnpy.formats.pnml import write_pnml
 
     plan = load_plan(args.plan)
     if not args.output.endswith(".pnml"):
@@ -273,7 +273,7 @@ def cmd_convert(args: argparse.Namespace) -> int:
 
 def cmd_dry_run(args: argparse.Namespace) -> int:
     from pnpy.dryrun import dry_run, parse_window, write_jsonl
-    from pnpy.loader import load_plan
+    from pnpy.formats.loader import load_plan
 
     durations = {k: v[-1] for k, v in _key_values(args.duration, "--duration", _positive_int).items()}
     failures = {k: v[-1] for k, v in _key_values(args.fail, "--fail", _positive_int).items()}

@@ -67,7 +67,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     from pnpy.actions.bindings import load_bindings
     from pnpy.core.clock import VirtualClock, WallClock
     from pnpy.knowledge.kb import KnowledgeBase
-    from pnpy.loader import load_plan
+    from pnpy.formats.loader import load_plan
     from pnpy.monitors.console import ConsoleMonitor
     from pnpy.monitors.jsonl import JsonlLog
     from pnpy.monitors.recorder import EpisodeRecorder

@@ -16,7 +16,7 @@ from pnpy.actions.lifecycle import ENDED, FAILED, FINISHED, IDLE, INTERRUPTED, R
 from pnpy.actions.params import Args
 from pnpy.core.clock import VirtualClock
 from pnpy.core.executor import Executor
-from pnpy.loader import load_plan
+from pnpy.formats.loader import load_plan
 from pnpy.monitors import ActionEnded, ActionStarted
 from pnpy.runner import run_plan
 

@@ -10,7 +10,7 @@ import pytest
 from pnpy.actions import DEFAULT_TIMEOUT, Action, BindingError, Param, Registry, RegistryError, bind, parse_bindings
 from pnpy.actions.bindings import load_bindings
 from pnpy.core.diagnostics import Location
-from pnpy.loader import load_plan
+from pnpy.formats.loader import load_plan
 from pnpy.core.plan import PlanBuilder
 
 REPO = Path(__file__).resolve().parents[1]

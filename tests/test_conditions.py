@@ -14,7 +14,7 @@ from pnpy.core.clock import VirtualClock
 from pnpy.core.executor import ActionEvent, Executor
 from pnpy.core.guards import parse_guard
 from pnpy.knowledge import CallableSource, DictSource, KnowledgeBase, PushSource, parse_builtin
-from pnpy.loader import load_plan
+from pnpy.formats.loader import load_plan
 from pnpy.runner import run_plan
 
 FIXTURES = Path(__file__).parent / "fixtures" / "run"

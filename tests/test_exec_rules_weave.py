@@ -8,7 +8,7 @@ import pytest
 from pnpy.core.diagnostics import Location, PlanError
 from pnpy.dryrun import DryRunRecord, WindowConditions, dry_run
 from pnpy.exec_rules import apply_rules, parse_rules_yaml, weave
-from pnpy.exec_rules.textplan import read_text_plan
+from pnpy.formats.textplan import read_text_plan
 from pnpy.core.executable import ScriptedExecutable
 from pnpy.core.executor import Executor
 from pnpy.core.plan import Plan, PlanBuilder

@@ -8,7 +8,7 @@ from conftest import FIXTURES
 from pnpy.dryrun import dry_run
 from pnpy.core.executable import ScriptedExecutable, scripted_factory
 from pnpy.core.executor import ActionEvent, Choice, Executor, PlanEnded, TransitionFired
-from pnpy.loader import load_plan
+from pnpy.formats.loader import load_plan
 
 PNML = FIXTURES / "pnml"
 
@@ -235,7 +235,7 @@ def test_an_exception_while_stopping_is_an_error_event_and_a_log_line(caplog) ->
     import logging
 
     from pnpy.core.executor import ActionEvent, Executor
-    from pnpy.yamlplan import read_yaml_plan
+    from pnpy.formats.yamlplan import read_yaml_plan
 
     plan = read_yaml_plan(b"plan: p\nsteps: [move, goal]\n", "p.yaml")
     events: list[object] = []

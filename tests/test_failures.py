@@ -13,7 +13,7 @@ from pnpy.actions import Action, Bindings
 from pnpy.core.clock import VirtualClock
 from pnpy.dryrun import dry_run
 from pnpy.core.executor import failure_handled_places
-from pnpy.loader import load_plan
+from pnpy.formats.loader import load_plan
 from pnpy.runner import run_plan
 
 SEQUENCE = "plan: f\nsteps:\n  - goto\n  - say\n"

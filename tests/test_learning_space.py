@@ -9,7 +9,7 @@ import pytest
 from conftest import ROOT, run_cli
 from pnpy.learning.mdp import LEVELS, Deployment, MdpState, load_deployment
 from pnpy.learning.session import state_from_key
-from pnpy.loader import load_plan
+from pnpy.formats.loader import load_plan
 
 MUSEUM = ROOT / "plans" / "museum" / "tour.yaml"
 

@@ -14,7 +14,7 @@ from pnpy.actions import Action, Bindings, load_bindings
 from pnpy.core.clock import VirtualClock
 from pnpy.engagement.base import EngagementSample, ScriptedSource
 from pnpy.learning.store import EpisodeStore
-from pnpy.loader import load_plan
+from pnpy.formats.loader import load_plan
 from pnpy.monitors import (
     ActionEnded,
     ActionEngagement,

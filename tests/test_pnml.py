@@ -8,10 +8,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from conftest import FIXTURES
-from pnpy.loader import load_plan
+from pnpy.formats.loader import load_plan
 from pnpy.core.plan import PlanBuilder
 from pnpy.core.diagnostics import Location
-from pnpy.pnml import read_pnml, write_pnml
+from pnpy.formats.pnml import read_pnml, write_pnml
 
 PNML = FIXTURES / "pnml"
 

@@ -19,7 +19,7 @@ from pnpy.core.clock import VirtualClock  # noqa: E402
 from pnpy.core.executable import scripted_factory  # noqa: E402
 from pnpy.core.executor import Executor  # noqa: E402
 from pnpy.knowledge.kb import KnowledgeBase  # noqa: E402
-from pnpy.loader import load_plan  # noqa: E402
+from pnpy.formats.loader import load_plan  # noqa: E402
 from pnpy.ros.bindings import parse_ros_bindings  # noqa: E402
 from pnpy.ros.conditions import EventTopic, FeedbackBoard, TopicConditions  # noqa: E402
 from pnpy.ros.config import EventsConfig  # noqa: E402

@@ -15,7 +15,7 @@ from pnpy.actions import Action, Bindings
 from pnpy.cli import main
 from pnpy.core.clock import VirtualClock, WallClock
 from pnpy.learning.store import EpisodeStore
-from pnpy.loader import load_plan
+from pnpy.formats.loader import load_plan
 from pnpy.monitors import read_jsonl
 from pnpy.runner import Runner, run_plan
 

@@ -13,8 +13,8 @@ from conftest import SHARED_PNP
 from pnpy.core.diagnostics import PlanError
 from pnpy.dryrun import dry_run
 from pnpy.exec_rules import apply_rules, parse_rules_file
-from pnpy.exec_rules.textplan import read_text_plan
-from pnpy.loader import load_plan
+from pnpy.formats.textplan import read_text_plan
+from pnpy.formats.loader import load_plan
 from pnpy.core.plan import Plan
 
 PNPGEN = SHARED_PNP / "pnpgen"

@@ -7,7 +7,7 @@ from pathlib import Path
 
 from conftest import run_cli
 from pnpy.dryrun import dry_run
-from pnpy.pnml import read_pnml
+from pnpy.formats.pnml import read_pnml
 
 
 def pnml(places: list[tuple[str, str, int]], transitions: list[tuple[str, str]], arcs: list[tuple[str, str]]) -> str:

@@ -7,7 +7,7 @@ import pytest
 from yamlplan_helpers import error_of
 
 from pnpy.core.diagnostics import PlanError
-from pnpy.yamlplan import read_yaml_plan
+from pnpy.formats.yamlplan import read_yaml_plan
 
 CASES = {
     "yaml syntax": (

@@ -16,10 +16,10 @@ import yaml
 from yamlplan_helpers import run
 
 from pnpy.core.diagnostics import PlanError
-from pnpy.loader import load_plan
-from pnpy.pnml import read_pnml, write_pnml
-from pnpy.yamlplan import read_yaml_plan, read_yaml_plans, yaml_plan_instances
-from pnpy.yamlplan.syntax import (
+from pnpy.formats.loader import load_plan
+from pnpy.formats.pnml import read_pnml, write_pnml
+from pnpy.formats.yamlplan import read_yaml_plan, read_yaml_plans, yaml_plan_instances
+from pnpy.formats.yamlplan.syntax import (
     OPTION_KEYS,
     RAW_ARC_KEYS,
     RAW_KEYS,

@@ -9,8 +9,8 @@ import pytest
 from yamlplan_helpers import error_of, plan_of, run, shape, write
 
 from pnpy.core.diagnostics import PlanError
-from pnpy.loader import load_plan
-from pnpy.yamlplan import read_yaml_plan
+from pnpy.formats.loader import load_plan
+from pnpy.formats.yamlplan import read_yaml_plan
 
 
 def test_a_raw_plan_is_the_net_as_written() -> None:

@@ -10,7 +10,7 @@ import pytest
 from yamlplan_helpers import error_of, plan_of, plans_of, run, shape, write
 
 from pnpy.core.diagnostics import PlanError
-from pnpy.yamlplan import read_yaml_plan, read_yaml_plans, yaml_plan_instances
+from pnpy.formats.yamlplan import read_yaml_plan, read_yaml_plans, yaml_plan_instances
 
 TOURS = """
 parameters: [items]

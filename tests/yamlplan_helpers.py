@@ -10,7 +10,7 @@ import pytest
 from pnpy.core.diagnostics import PlanError
 from pnpy.dryrun import dry_run
 from pnpy.core.plan import Plan
-from pnpy.yamlplan import read_yaml_plan, read_yaml_plans
+from pnpy.formats.yamlplan import read_yaml_plan, read_yaml_plans
 
 Shape = list[tuple[str, tuple[str, ...], tuple[str, ...]]]
 

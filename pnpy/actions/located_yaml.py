@@ -54,11 +54,11 @@ def _loc(source: str, node: yaml.Node) -> Location:
 def load_located(text: str, source: str) -> Node | None:
     """Parse one YAML document; None for an empty one.
 
-    The plan reader's composer does the parsing (`pnpy.yamlplan.source.parse_yaml`), so a
+    The plan reader's composer does the parsing (`pnpy.formats.yamlplan.source.parse_yaml`), so a
     configuration file gets the same limits and located errors as a plan: bad characters,
     deep nesting, alias bombs, tags.
     """
-    from pnpy.yamlplan.source import parse_yaml
+    from pnpy.formats.yamlplan.source import parse_yaml
 
     try:
         root = parse_yaml(text.encode("utf-8", "surrogatepass"), source)

@@ -9,7 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from pnpy.core.diagnostics import Location, PlanError, display_path
-from pnpy.exec_rules.er import parse_er
+from pnpy.exec_rules.er_format import parse_er
 from pnpy.exec_rules.model import Rule
 from pnpy.exec_rules.yamlrules import parse_rules_yaml
 

@@ -24,7 +24,7 @@ from dataclasses import replace
 import yaml
 
 from pnpy.core.diagnostics import Location, PlanError
-from pnpy.exec_rules.er import parse_condition, parse_recovery
+from pnpy.exec_rules.er_format import parse_condition, parse_recovery
 from pnpy.exec_rules.model import (
     ENDING_WORDS,
     ActionPattern,

@@ -347,7 +347,7 @@ class Deployment:
 
 def load_deployment(paths: Iterable[str], **kwargs) -> Deployment:
     """A deployment from plan files (a template file may give several plans)."""
-    from pnpy.loader import load_plans
+    from pnpy.formats.loader import load_plans
 
     plans: list[Plan] = []
     for path in paths:

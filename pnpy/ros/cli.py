@@ -188,7 +188,7 @@ class _Outcomes:
 
 def cmd_check(args: argparse.Namespace) -> int:
     """``pnpy ros check``: load the bindings and bind each plan, printing ``ok`` lines."""
-    from pnpy.loader import load_plans
+    from pnpy.formats.loader import load_plans
     from pnpy.ros.bindings import load_ros_bindings
     from pnpy.ros.supervisor import check_binding
 

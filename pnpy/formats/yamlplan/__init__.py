@@ -13,7 +13,7 @@ docs/plan-language.md, its JSON Schema is docs/plan-schema.json.
 from __future__ import annotations
 
 from pnpy.core.plan import Plan
-from pnpy.yamlplan.document import compile_plans, instances_of, split_source
+from pnpy.formats.yamlplan.document import compile_plans, instances_of, split_source
 
 __all__ = ["read_yaml_plan", "read_yaml_plans", "split_source", "yaml_plan_instances"]
 

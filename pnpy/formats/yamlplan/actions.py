@@ -23,7 +23,8 @@ from typing import TYPE_CHECKING, Any
 import yaml
 
 from pnpy.core.guards import And, Atom, Guard, Not
-from pnpy.yamlplan.nodes import (
+from pnpy.formats.files import PLAN_EXTENSIONS, find_subplan_file
+from pnpy.formats.yamlplan.nodes import (
     Map,
     construct,
     did_you_mean,
@@ -35,11 +36,11 @@ from pnpy.yamlplan.nodes import (
     seconds,
     text,
 )
-from pnpy.yamlplan.pieces import Branch, Exit
-from pnpy.yamlplan.syntax import BUILTIN_ACTIONS, EXECUTABLE, MAX_NAME_LENGTH, PARAM_WORD, clip
+from pnpy.formats.yamlplan.step_records import Branch, Exit
+from pnpy.formats.yamlplan.syntax import BUILTIN_ACTIONS, EXECUTABLE, MAX_NAME_LENGTH, PARAM_WORD, clip
 
 if TYPE_CHECKING:
-    from pnpy.yamlplan.compiler import Compiler
+    from pnpy.formats.yamlplan.compiler import Compiler
 
 
 def plain_action(c: Compiler, word: str, node: yaml.Node, entry: int) -> int:
@@ -225,8 +226,6 @@ def _check_declared(c: Compiler, action: str, node: yaml.Node, params: Map | Non
 def _check_subplan_beside(c: Compiler, name: str, node: yaml.Node) -> None:
     if not c.on_disk:
         return
-    from pnpy.loader import PLAN_EXTENSIONS, find_subplan_file
-
     if find_subplan_file(c.base, name) is None:
         tried = ", ".join(f"{name}{ext}" for ext in PLAN_EXTENSIONS)
         raise fail(f"no sub-plan {name!r} beside the plan (looked for {tried} in {c.base or '.'})", node)

@@ -14,8 +14,8 @@ from typing import TYPE_CHECKING
 
 import yaml
 
-from pnpy.yamlplan.netir import Arc, IRTransition
-from pnpy.yamlplan.nodes import (
+from pnpy.formats.yamlplan.draft_net import Arc, IRTransition
+from pnpy.formats.yamlplan.nodes import (
     Map,
     boolean,
     construct,
@@ -28,7 +28,7 @@ from pnpy.yamlplan.nodes import (
     sequence,
     text,
 )
-from pnpy.yamlplan.syntax import (
+from pnpy.formats.yamlplan.syntax import (
     RAW_ARC_KEYS,
     RAW_KEYS,
     RAW_PLACE_KEYS,
@@ -36,7 +36,7 @@ from pnpy.yamlplan.syntax import (
 )
 
 if TYPE_CHECKING:
-    from pnpy.yamlplan.compiler import Compiler
+    from pnpy.formats.yamlplan.compiler import Compiler
 
 
 def add_raw(c: Compiler, node: yaml.Node) -> None:

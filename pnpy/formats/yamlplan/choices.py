@@ -25,8 +25,8 @@ import yaml
 
 from pnpy.core.diagnostics import Location
 from pnpy.core.guards import Guard
-from pnpy.yamlplan import actions
-from pnpy.yamlplan.nodes import (
+from pnpy.formats.yamlplan.actions import plain_action
+from pnpy.formats.yamlplan.nodes import (
     Map,
     boolean,
     did_you_mean,
@@ -37,8 +37,8 @@ from pnpy.yamlplan.nodes import (
     sequence,
     text,
 )
-from pnpy.yamlplan.pieces import Exit
-from pnpy.yamlplan.syntax import (
+from pnpy.formats.yamlplan.step_records import Exit
+from pnpy.formats.yamlplan.syntax import (
     CALL_WORDS,
     CASE_KEYS,
     DEFAULT_KEYS,
@@ -48,7 +48,7 @@ from pnpy.yamlplan.syntax import (
 )
 
 if TYPE_CHECKING:
-    from pnpy.yamlplan.compiler import Compiler
+    from pnpy.formats.yamlplan.compiler import Compiler
 
 
 @dataclass
@@ -99,7 +99,7 @@ def choice_step(c: Compiler, m: Map, entry: int) -> int | None:
         start = c.net.place("", loc(option.node))
         end: int | None
         if option.steps is None:
-            end = actions.plain_action(c, option.name, option.node, start)
+            end = plain_action(c, option.name, option.node, start)
         else:
             end = c.steps(option.steps, start, f"option {option.name!r}")
         t = _option_transition(c, entry, start, option.name, loc(option.node))

@@ -24,7 +24,7 @@ from pathlib import Path
 import yaml
 
 from pnpy.core.diagnostics import PlanError
-from pnpy.yamlplan.nodes import (
+from pnpy.formats.yamlplan.nodes import (
     STR,
     Map,
     did_you_mean,
@@ -36,8 +36,8 @@ from pnpy.yamlplan.nodes import (
     sequence,
     text,
 )
-from pnpy.yamlplan.source import MAX_NODES, read_data_file
-from pnpy.yamlplan.syntax import (
+from pnpy.formats.yamlplan.source import MAX_NODES, read_data_file
+from pnpy.formats.yamlplan.syntax import (
     FOR_EACH_KEYS,
     TEMPLATE_KEYS,
     USE_KEYS,

@@ -17,7 +17,7 @@ from typing import Iterator
 import yaml
 
 from pnpy.core.diagnostics import Location, PlanError
-from pnpy.yamlplan.nodes import fail
+from pnpy.formats.yamlplan.nodes import fail
 
 STANDARD_TAG = "tag:yaml.org,2002:"
 CORE_TAGS = frozenset(STANDARD_TAG + t for t in ("str", "int", "float", "bool", "null", "seq", "map", "timestamp"))

@@ -25,6 +25,7 @@ from typing import Callable
 
 import yaml
 
+from pnpy.core.builtin_conditions import parse_builtin
 from pnpy.core.diagnostics import Location, PlanError
 from pnpy.core.guards import (
     Guard,
@@ -34,10 +35,10 @@ from pnpy.core.guards import (
     internal_condition,
     parse_guard,
 )
-from pnpy.core.builtin_conditions import parse_builtin
-from pnpy.yamlplan import actions, choices
-from pnpy.yamlplan.netir import IRNet
-from pnpy.yamlplan.nodes import (
+from pnpy.formats.yamlplan.actions import action_step, plain_action, sense_step, subplan_step, wait_step
+from pnpy.formats.yamlplan.choices import ChoiceRecord, choice_step
+from pnpy.formats.yamlplan.draft_net import IRNet
+from pnpy.formats.yamlplan.nodes import (
     Map,
     did_you_mean,
     fail,
@@ -47,8 +48,8 @@ from pnpy.yamlplan.nodes import (
     sequence,
     text,
 )
-from pnpy.yamlplan.pieces import Branch, Exit, Vocabulary
-from pnpy.yamlplan.syntax import (
+from pnpy.formats.yamlplan.step_records import Branch, Exit, Vocabulary
+from pnpy.formats.yamlplan.syntax import (
     CASE_KEYS,
     ELSE_KEYS,
     STEP_KEYS,
@@ -70,7 +71,7 @@ class Compiler:
     gotos: list[tuple[int, str, yaml.Node]] = field(default_factory=list)
     outcome_places: dict[tuple[str, str | None], int] = field(default_factory=dict)
     once_places: dict[str, tuple[int, int]] = field(default_factory=dict)
-    choices: list[choices.ChoiceRecord] = field(default_factory=list)
+    choices: list[ChoiceRecord] = field(default_factory=list)
     subplan_files: dict[str, str] = field(default_factory=dict)
     init: int | None = None
 
@@ -101,7 +102,7 @@ class Compiler:
             if word in ("goal", "fail"):
                 self.outcome(word, None, node, entry)
                 return None
-            return actions.plain_action(self, word, node, entry)
+            return plain_action(self, word, node, entry)
         external = _EXTERNAL.get(head)
         if external is not None:
             return external(self, m, entry)
@@ -334,11 +335,11 @@ class Compiler:
 
 
 _EXTERNAL: dict[str, Callable[[Compiler, Map, int], int | None]] = {
-    "action": actions.action_step,
-    "sense": actions.sense_step,
-    "subplan": actions.subplan_step,
-    "wait": actions.wait_step,
-    "choice": choices.choice_step,
+    "action": action_step,
+    "sense": sense_step,
+    "subplan": subplan_step,
+    "wait": wait_step,
+    "choice": choice_step,
 }
 """Constructs compiled outside this module (their own modules, one job each)."""
 

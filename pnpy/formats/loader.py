@@ -9,17 +9,19 @@ includes itself, directly or through others, is an error naming the cycle.
 from __future__ import annotations
 
 import importlib
-import os
 from pathlib import Path
 from typing import Callable
 
 from pnpy.core.diagnostics import Location, PlanError, display_path
 from pnpy.core.plan import Plan
-
-MAX_PLAN_BYTES = 16 * 1024 * 1024
-"""Plans are hand-written or generated nets: anything bigger is refused, not parsed."""
-
-PLAN_EXTENSIONS = (".pnml", ".yaml", ".yml", ".plan")
+from pnpy.formats.files import (
+    PLAN_EXTENSIONS,
+    find_subplan_file,
+    is_file,
+    plan_file_names,
+    read_plan_bytes,
+    split_instance,
+)
 
 Reader = Callable[[bytes, str], Plan]
 
@@ -27,49 +29,13 @@ Reader = Callable[[bytes, str], Plan]
 def _reader(suffix: str) -> Reader:
     """The reader for a file extension, imported only when needed."""
     modules = {
-        ".pnml": ("pnpy.pnml", "read_pnml"),
-        ".yaml": ("pnpy.yamlplan", "read_yaml_plan"),
-        ".yml": ("pnpy.yamlplan", "read_yaml_plan"),
-        ".plan": ("pnpy.exec_rules.textplan", "read_text_plan"),
+        ".pnml": ("pnpy.formats.pnml", "read_pnml"),
+        ".yaml": ("pnpy.formats.yamlplan", "read_yaml_plan"),
+        ".yml": ("pnpy.formats.yamlplan", "read_yaml_plan"),
+        ".plan": ("pnpy.formats.textplan", "read_text_plan"),
     }
     module, func = modules[suffix]
     return getattr(importlib.import_module(module), func)
-
-
-def read_plan_bytes(path: Path, max_bytes: int = MAX_PLAN_BYTES) -> bytes:
-    """A plan file's bytes, or a PlanError for missing, oversized, empty or binary files."""
-    shown = display_path(path)
-    try:
-        size = path.stat().st_size
-    except FileNotFoundError:
-        raise PlanError("no such plan file", Location(shown)) from None
-    except OSError as exc:
-        raise PlanError(f"cannot read plan file: {exc.strerror}", Location(shown)) from None
-    if path.is_dir():
-        raise PlanError("is a directory, not a plan file", Location(shown))
-    if size > max_bytes:
-        raise PlanError(
-            f"file is {size / 1e6:.1f} MB, over the {max_bytes / 1e6:.0f} MB limit for plan files",
-            Location(shown),
-        )
-    try:
-        data = path.read_bytes()
-    except OSError as exc:
-        raise PlanError(f"cannot read plan file: {exc.strerror}", Location(shown)) from None
-    if not data.strip():
-        raise PlanError("empty plan file", Location(shown, 1, 1))
-    if b"\x00" in data[:8192]:
-        raise PlanError("binary data, not a plan file", Location(shown, 1, 1))
-    return data
-
-
-def split_instance(path: str | Path) -> tuple[Path, str | None]:
-    """`tours.yaml#death` -> (tours.yaml, "death"): one instance of a YAML template file."""
-    text = str(path)
-    head, sep, name = text.rpartition("#")
-    if sep and head.lower().endswith((".yaml", ".yml")) and name:
-        return Path(head), name
-    return Path(text), None
 
 
 def load_plan(path: str | Path, resolve_subplans: bool = True, _stack: tuple[str, ...] = ()) -> Plan:
@@ -96,35 +62,6 @@ def _key(path: Path, instance: str | None) -> str:
     return f"{path.resolve()}#{instance}" if instance else str(path.resolve())
 
 
-def find_subplan_file(directory: Path, name: str, listing: frozenset[str] | None = None) -> Path | None:
-    """The plan file called `name` in `directory`, if any (PNML first, as upstream).
-
-    `listing` (the directory's file names, see `plan_file_names`) saves a lookup per name; a
-    name no file system could hold (too long, a NUL) names no file.
-    """
-    names = plan_file_names(directory) if listing is None else listing
-    for ext in PLAN_EXTENSIONS:
-        if f"{name}{ext}" in names:
-            return directory / f"{name}{ext}"
-    return None
-
-
-def plan_file_names(directory: Path) -> frozenset[str]:
-    """Names of the plan files in `directory` (empty when it cannot be listed)."""
-    try:
-        entries = list(os.scandir(directory))
-    except OSError:
-        return frozenset()
-    out = set()
-    for entry in entries:
-        try:
-            if entry.name.lower().endswith(PLAN_EXTENSIONS) and entry.is_file():
-                out.add(entry.name)
-        except OSError:
-            continue
-    return frozenset(out)
-
-
 def attach_subplans(plan: Plan, path: Path, stack: tuple[str, ...]) -> None:
     """Resolve every action place of `plan` that names a plan file: one given explicitly by
     the plan (`plan.meta["subplan_files"]`, relative to it), else one beside `path`."""
@@ -137,7 +74,7 @@ def attach_subplans(plan: Plan, path: Path, stack: tuple[str, ...]) -> None:
             continue
         if action in explicit:
             target, instance = split_instance(directory / str(explicit[action]))
-            if not _is_file(target):
+            if not is_file(target):
                 raise PlanError(f"sub-plan file {explicit[action]!r} not found", place.location)
         else:
             found = find_subplan_file(directory, action, listing)
@@ -152,14 +89,6 @@ def attach_subplans(plan: Plan, path: Path, stack: tuple[str, ...]) -> None:
         plan.subplans[action] = load_plan(spec, True, stack)
 
 
-def _is_file(path: Path) -> bool:
-    """`path.is_file()`, false for a path no file system could hold (too long, a NUL...)."""
-    try:
-        return path.is_file()
-    except (OSError, ValueError):
-        return False
-
-
 def _stem(key: str) -> str:
     file, _, instance = key.partition("#")
     stem = Path(file).stem
@@ -170,7 +99,7 @@ def load_plans(path: str | Path) -> list[Plan]:
     """Every plan a file defines: one, or one per instance of a YAML template file."""
     if Path(split_instance(path)[0]).suffix.lower() not in (".yaml", ".yml"):
         return [load_plan(path)]
-    from pnpy.yamlplan import read_yaml_plans
+    from pnpy.formats.yamlplan import read_yaml_plans
 
     path, instance = split_instance(path)
     if instance:

@@ -18,11 +18,12 @@ import yaml
 from pnpy.core.diagnostics import Location, PlanError
 from pnpy.core.guards import internal_condition, is_atom
 from pnpy.core.plan import ChoicePointSpec, Plan, PlanBuilder
-from pnpy.pnml import plan_name_from_path
-from pnpy.yamlplan.checks import choice_runout_warnings
-from pnpy.yamlplan.choices import ChoiceRecord
-from pnpy.yamlplan.compiler import Compiler
-from pnpy.yamlplan.nodes import (
+from pnpy.exec_rules import Rule, parse_rules_file, parse_rules_node, weave
+from pnpy.formats.pnml import plan_name_from_path
+from pnpy.formats.yamlplan.checks import choice_runout_warnings
+from pnpy.formats.yamlplan.choices import ChoiceRecord
+from pnpy.formats.yamlplan.compiler import Compiler
+from pnpy.formats.yamlplan.nodes import (
     Map,
     boolean,
     construct,
@@ -36,11 +37,11 @@ from pnpy.yamlplan.nodes import (
     text,
     text_list,
 )
-from pnpy.yamlplan.pieces import Vocabulary
-from pnpy.yamlplan.raw import add_raw
-from pnpy.yamlplan.rulecheck import check_rules
-from pnpy.yamlplan.source import parse_yaml
-from pnpy.yamlplan.syntax import (
+from pnpy.formats.yamlplan.step_records import Vocabulary
+from pnpy.formats.yamlplan.raw_net import add_raw
+from pnpy.formats.yamlplan.rulecheck import check_rules
+from pnpy.formats.yamlplan.source import parse_yaml
+from pnpy.formats.yamlplan.syntax import (
     LEARNING_KEYS,
     OUTCOME_KEYS,
     STATE_KEYS,
@@ -48,7 +49,7 @@ from pnpy.yamlplan.syntax import (
     UNHANDLED_FAILURE,
     is_name,
 )
-from pnpy.yamlplan.template import (
+from pnpy.formats.yamlplan.template import (
     Expander,
     Instance,
     instance_error,
@@ -401,27 +402,14 @@ def _weave_rules(doc: Map, builder: PlanBuilder, base: Path, vocabulary: Vocabul
     inline, file_node = doc.get("rules"), doc.get("rules_file")
     if inline is None and file_node is None:
         return
-    key = doc.key_node("rules" if inline is not None else "rules_file")
-    try:
-        from pnpy import exec_rules
-
-        weave = exec_rules.weave
-    except (ImportError, AttributeError) as exc:
-        raise fail(f"execution rules need pnpy.exec_rules.weave, which is not available ({exc})", key) from None
-    rules: list[Any] = []
+    rules: list[Rule] = []
     if inline is not None:
-        parse_node = getattr(exec_rules, "parse_rules_node", None)
-        if parse_node is None:
-            raise fail("`rules:` needs pnpy.exec_rules.parse_rules_node, which is not available", key)
-        rules.extend(parse_node(inline, builder.source))
+        rules.extend(parse_rules_node(inline, builder.source))
     if file_node is not None:
         name = text(file_node, "`rules_file:`")
         path = base / name
         if not path.is_file():
             raise fail(f"no rules file {str(path)!r}", file_node)
-        parse_file = getattr(exec_rules, "parse_rules_file", None)
-        if parse_file is None:
-            raise fail("`rules_file:` needs pnpy.exec_rules.parse_rules_file, which is not available", file_node)
-        rules.extend(parse_file(path))
+        rules.extend(parse_rules_file(path))
     check_rules(rules, vocabulary)
     weave(builder, rules)

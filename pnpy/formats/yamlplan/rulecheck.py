@@ -11,9 +11,9 @@ from __future__ import annotations
 from pnpy.core.diagnostics import Location, PlanError
 from pnpy.exec_rules.model import RecoveryAction, Rule
 from pnpy.core.guards import internal_condition
-from pnpy.yamlplan.nodes import did_you_mean
-from pnpy.yamlplan.pieces import Vocabulary
-from pnpy.yamlplan.syntax import BUILTIN_ACTIONS, EXECUTABLE, MAX_NAME_LENGTH, clip
+from pnpy.formats.yamlplan.nodes import did_you_mean
+from pnpy.formats.yamlplan.step_records import Vocabulary
+from pnpy.formats.yamlplan.syntax import BUILTIN_ACTIONS, EXECUTABLE, MAX_NAME_LENGTH, clip
 
 
 def check_rules(rules: list[Rule], vocabulary: Vocabulary) -> None:

@@ -13,7 +13,7 @@ from xml.sax.saxutils import escape, quoteattr
 
 from pnpy.core.diagnostics import Location, PlanError
 from pnpy.core.plan import Plan, PlanBuilder
-from pnpy.xmltree import Node, XmlError, parse_xml
+from pnpy.formats.xmltree import Node, XmlError, parse_xml
 
 
 def plan_name_from_path(path: str) -> str:

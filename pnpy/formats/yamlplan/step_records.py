@@ -8,7 +8,7 @@ import yaml
 
 from pnpy.core.diagnostics import Location
 from pnpy.core.guards import Guard
-from pnpy.yamlplan.netir import IRNet
+from pnpy.formats.yamlplan.draft_net import IRNet
 
 
 @dataclass
