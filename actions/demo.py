@@ -11,7 +11,7 @@ a robot would do. Bind them by name from a bindings file::
 
 from __future__ import annotations
 
-from pnpy.actions import Action, Param
+from pnpy.runtime.actions import Action, Param
 
 
 class Say(Action):

@@ -10,7 +10,7 @@ Printed, side by side (best of N short runs, taking turns, in process CPU time s
 load on the machine disturbs less; ratios, never asserts -- timings depend on the machine):
 
 1. pnpy `Executor.step()` with the core's scripted executables, and with real bound actions
-   (`pnpy.actions`: lifecycle state machine, timeout check, knowledge base, monitor hub and run
+   (`pnpy.runtime.actions`: lifecycle state machine, timeout check, knowledge base, monitor hub and run
    loop on a virtual clock);
 2. py_trees on the equivalent 100-behaviour memory `Sequence`: (a) one behaviour per tick
    (each is RUNNING for one tick, then SUCCESS: the same cadence as the plan), and (b) the whole
@@ -30,15 +30,15 @@ from typing import Any, Callable
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from pnpy.actions import Action, Bindings  # noqa: E402
+from pnpy.runtime.actions import Action, Bindings  # noqa: E402
 from pnpy.core.clock import VirtualClock  # noqa: E402
 from pnpy.core.diagnostics import Location  # noqa: E402
 from pnpy.engagement.base import EngagementSample, ScriptedSource  # noqa: E402
 from pnpy.core.executable import scripted_factory  # noqa: E402
 from pnpy.core.executor import Executor  # noqa: E402
-from pnpy.monitors import EngagementMonitor, JsonlLog  # noqa: E402
+from pnpy.runtime.monitors import EngagementMonitor, JsonlLog  # noqa: E402
 from pnpy.core.plan import Plan, PlanBuilder  # noqa: E402
-from pnpy.runner import Runner  # noqa: E402
+from pnpy.runtime.runner import Runner  # noqa: E402
 
 N_ACTIONS = 100
 

@@ -93,7 +93,7 @@ def validate_file(
 ) -> list[Diagnostic]:
     """All diagnostics of one plan (load errors included); `verbose` adds the notes on every
     conflict, action exits and declared choice points included."""
-    from pnpy.analysis import analyse, reachability_warnings, trap_warnings
+    from pnpy.tools.analysis import analyse, reachability_warnings, trap_warnings
     from pnpy.formats.loader import load_plan
 
     try:
@@ -153,7 +153,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
 
 
 def cmd_analyze(args: argparse.Namespace) -> int:
-    from pnpy.analysis import (
+    from pnpy.tools.analysis import (
         analyse,
         describe_marking,
         describe_place,
@@ -225,7 +225,7 @@ def analysis_json(a) -> dict:
 
 def cmd_render(args: argparse.Namespace) -> int:
     from pnpy.formats.loader import load_plan
-    from pnpy.render import render_plan
+    from pnpy.tools.render import render_plan
 
     plan = load_plan(args.plan)
     marking = None
@@ -272,7 +272,7 @@ def cmd_convert(args: argparse.Namespace) -> int:
 
 
 def cmd_dry_run(args: argparse.Namespace) -> int:
-    from pnpy.dryrun import dry_run, parse_window, write_jsonl
+    from pnpy.tools.dryrun import dry_run, parse_window, write_jsonl
     from pnpy.formats.loader import load_plan
 
     durations = {k: v[-1] for k, v in _key_values(args.duration, "--duration", _positive_int).items()}

@@ -63,15 +63,15 @@ def _usage(message: str) -> Exception:
 
 def cmd_run(args: argparse.Namespace) -> int:
     """The ``run`` command (see the module docstring)."""
-    from pnpy.actions.adapter import bind
-    from pnpy.actions.bindings import load_bindings
+    from pnpy.runtime.actions.adapter import bind
+    from pnpy.runtime.actions.bindings import load_bindings
     from pnpy.core.clock import VirtualClock, WallClock
-    from pnpy.knowledge.kb import KnowledgeBase
+    from pnpy.runtime.knowledge.kb import KnowledgeBase
     from pnpy.formats.loader import load_plan
-    from pnpy.monitors.console import ConsoleMonitor
-    from pnpy.monitors.jsonl import JsonlLog
-    from pnpy.monitors.recorder import EpisodeRecorder
-    from pnpy.runner import Runner
+    from pnpy.runtime.monitors.console import ConsoleMonitor
+    from pnpy.runtime.monitors.jsonl import JsonlLog
+    from pnpy.runtime.monitors.recorder import EpisodeRecorder
+    from pnpy.runtime.runner import Runner
 
     if not args.rate > 0:
         raise _usage(f"--rate must be > 0, got {args.rate}")
@@ -155,8 +155,8 @@ def _learning_session(args: argparse.Namespace, plan: Any, store: Any, sinks: li
         raise _usage(f"--policy {policy} needs --store: the learned model is rebuilt from its episodes")
     from pnpy.learning.mdp import Deployment
     from pnpy.learning.session import LearningSession
-    from pnpy.monitors.engagement import EngagementMonitor
-    from pnpy.monitors.recorder import EpisodeRecorder
+    from pnpy.runtime.monitors.engagement import EngagementMonitor
+    from pnpy.runtime.monitors.recorder import EpisodeRecorder
 
     learner = settings.learner()
     session = LearningSession(

@@ -7,8 +7,8 @@ from pathlib import Path
 
 import pytest
 
-from pnpy.actions import DEFAULT_TIMEOUT, Action, BindingError, Param, Registry, RegistryError, bind, parse_bindings
-from pnpy.actions.bindings import load_bindings
+from pnpy.runtime.actions import DEFAULT_TIMEOUT, Action, BindingError, Param, Registry, RegistryError, bind, parse_bindings
+from pnpy.runtime.actions.bindings import load_bindings
 from pnpy.core.diagnostics import Location
 from pnpy.formats.loader import load_plan
 from pnpy.core.plan import PlanBuilder
@@ -17,7 +17,7 @@ REPO = Path(__file__).resolve().parents[1]
 FIXTURES = Path(__file__).parent / "fixtures" / "run"
 
 DEMO_MODULE = '''
-from pnpy.actions import Action, Param
+from pnpy.runtime.actions import Action, Param
 
 class Say(Action):
     params = {"text": Param(str, default=""), "volume": Param(float, default=0.5)}
@@ -206,7 +206,7 @@ def test_unresolvable_implementations_are_located(tmp_path, actions_dir):
     msg = bind_error(tmp_path, "actions_dir: actions\nactions:\n  say_*: sim.say\n", "dance_now")
     assert msg.startswith("mem.yaml:7:3:") and "no action implementation named 'dance'" in msg
     assert "add one to the bindings file" in msg
-    (actions_dir / "broken.py").write_text("from pnpy.actions import Action\n\nclass Bad(Action)\n    pass\n")
+    (actions_dir / "broken.py").write_text("from pnpy.runtime.actions import Action\n\nclass Bad(Action)\n    pass\n")
     msg = bind_error(tmp_path, "actions_dir: actions\nactions:\n  goto_*: broken.bad\n")
     assert msg.startswith(f"{actions_dir / 'broken.py'}:3:") and "syntax error" in msg
 
@@ -231,7 +231,7 @@ def test_registry_forms(tmp_path, actions_dir, monkeypatch):
     pkg = tmp_path / "site" / "robotpkg"
     pkg.mkdir(parents=True)
     (pkg / "__init__.py").write_text("")
-    (pkg / "moves.py").write_text("from pnpy.actions import Action\n\nclass Dock(Action):\n    pass\n\nNOT_ACTION = 3\n")
+    (pkg / "moves.py").write_text("from pnpy.runtime.actions import Action\n\nclass Dock(Action):\n    pass\n\nNOT_ACTION = 3\n")
     monkeypatch.syspath_prepend(str(tmp_path / "site"))
     assert reg.resolve("robotpkg.moves:Dock").__name__ == "Dock"
     with pytest.raises(RegistryError, match="not a subclass"):
@@ -242,7 +242,7 @@ def test_registry_forms(tmp_path, actions_dir, monkeypatch):
 
 
 def test_registry_ambiguous_bare_name(tmp_path, actions_dir):
-    (actions_dir / "other.py").write_text("from pnpy.actions import Action\n\nclass Say(Action):\n    pass\n")
+    (actions_dir / "other.py").write_text("from pnpy.runtime.actions import Action\n\nclass Say(Action):\n    pass\n")
     with pytest.raises(RegistryError, match="ambiguous"):
         Registry([actions_dir], use_entry_points=False).resolve("say")
 
@@ -250,7 +250,7 @@ def test_registry_ambiguous_bare_name(tmp_path, actions_dir):
 def test_registry_entry_points(tmp_path, monkeypatch):
     site = tmp_path / "site"
     site.mkdir()
-    (site / "beeper_actions.py").write_text("from pnpy.actions import Action\n\nclass Beep(Action):\n    pass\n")
+    (site / "beeper_actions.py").write_text("from pnpy.runtime.actions import Action\n\nclass Beep(Action):\n    pass\n")
     dist = site / "beeper-0.1.dist-info"
     dist.mkdir()
     (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: beeper\nVersion: 0.1\n")
@@ -273,7 +273,7 @@ def test_param_declarations_and_args_are_read_only():
 
 
 def test_actions_folders_are_found_from_the_plan_and_bindings_upwards(tmp_path, monkeypatch):
-    from pnpy.actions.registry import find_actions_dirs
+    from pnpy.runtime.actions.registry import find_actions_dirs
 
     project = tmp_path / "proj"
     (project / "actions").mkdir(parents=True)

@@ -9,13 +9,13 @@ from typing import Any
 
 import pytest
 
-from pnpy.actions import Action, Bindings, bind
+from pnpy.runtime.actions import Action, Bindings, bind
 from pnpy.core.clock import VirtualClock
 from pnpy.core.executor import ActionEvent, Executor
 from pnpy.core.guards import parse_guard
-from pnpy.knowledge import CallableSource, DictSource, KnowledgeBase, PushSource, parse_builtin
+from pnpy.runtime.knowledge import CallableSource, DictSource, KnowledgeBase, PushSource, parse_builtin
 from pnpy.formats.loader import load_plan
-from pnpy.runner import run_plan
+from pnpy.runtime.runner import run_plan
 
 FIXTURES = Path(__file__).parent / "fixtures" / "run"
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 import pytest
 
 from pnpy.core.diagnostics import Location, PlanError
-from pnpy.dryrun import DryRunRecord, WindowConditions, dry_run
+from pnpy.tools.dryrun import DryRunRecord, WindowConditions, dry_run
 from pnpy.exec_rules import apply_rules, parse_rules_yaml, weave
 from pnpy.formats.textplan import read_text_plan
 from pnpy.core.executable import ScriptedExecutable

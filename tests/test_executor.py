@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from conftest import FIXTURES
-from pnpy.dryrun import dry_run
+from pnpy.tools.dryrun import dry_run
 from pnpy.core.executable import ScriptedExecutable, scripted_factory
 from pnpy.core.executor import ActionEvent, Choice, Executor, PlanEnded, TransitionFired
 from pnpy.formats.loader import load_plan

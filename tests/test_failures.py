@@ -9,12 +9,12 @@ from pathlib import Path
 import pytest
 
 from conftest import run_cli
-from pnpy.actions import Action, Bindings
+from pnpy.runtime.actions import Action, Bindings
 from pnpy.core.clock import VirtualClock
-from pnpy.dryrun import dry_run
+from pnpy.tools.dryrun import dry_run
 from pnpy.core.executor import failure_handled_places
 from pnpy.formats.loader import load_plan
-from pnpy.runner import run_plan
+from pnpy.runtime.runner import run_plan
 
 SEQUENCE = "plan: f\nsteps:\n  - goto\n  - say\n"
 
@@ -112,7 +112,7 @@ def test_cli_run_exits_3_and_names_the_action(tmp_path: Path, capsys) -> None:
 
     (tmp_path / "actions").mkdir()
     (tmp_path / "actions" / "faults.py").write_text(
-        "from pnpy.actions import Action\n\nclass Refuses(Action):\n    def on_step(self):\n        self.fail('battery low')\n"
+        "from pnpy.runtime.actions import Action\n\nclass Refuses(Action):\n    def on_step(self):\n        self.fail('battery low')\n"
     )
     b = tmp_path / "b.yaml"
     b.write_text("actions:\n  goto: faults.refuses\n  say: faults.refuses\n")

@@ -177,7 +177,7 @@ def test_control_characters_are_located(tmp_path: Path, text: str, where: str, c
 
 
 def test_bindings_files_get_the_same_checks(tmp_path: Path) -> None:
-    from pnpy.actions.bindings import load_bindings
+    from pnpy.runtime.actions.bindings import load_bindings
 
     path = write(tmp_path, "b.bindings.yaml", "actions:\n  say: \"a\x07\"\n")
     with pytest.raises(Exception) as info:

@@ -10,12 +10,12 @@ from typing import Any
 
 import pytest
 
-from pnpy.actions import Action, Bindings, load_bindings
+from pnpy.runtime.actions import Action, Bindings, load_bindings
 from pnpy.core.clock import VirtualClock
 from pnpy.engagement.base import EngagementSample, ScriptedSource
 from pnpy.learning.store import EpisodeStore
 from pnpy.formats.loader import load_plan
-from pnpy.monitors import (
+from pnpy.runtime.monitors import (
     ActionEnded,
     ActionEngagement,
     ActionInterrupted,
@@ -33,7 +33,7 @@ from pnpy.monitors import (
     level_of,
     read_jsonl,
 )
-from pnpy.runner import Runner, run_plan
+from pnpy.runtime.runner import Runner, run_plan
 
 FIXTURES = Path(__file__).parent / "fixtures" / "run"
 TOUR_BINDINGS = FIXTURES / "tour_bindings.yaml"
@@ -250,7 +250,7 @@ def test_recorder_writes_episodes_to_a_real_store(tmp_path):
 
 
 def test_jsonl_encoding_matches_the_json_module():
-    from pnpy.monitors.jsonl import encode_event
+    from pnpy.runtime.monitors.jsonl import encode_event
 
     events = [
         ActionEnded(1.5, 3, "tour", 'say_"hi"', "p\u00e91", "failed", "no path\n", None, False),
@@ -258,7 +258,7 @@ def test_jsonl_encoding_matches_the_json_module():
         RunStarted(0.0, "tour", "x.pnml", "static", {"init": 1}, {"k": [1, 2.5, None]}),
         RunEnded(float("inf"), 9, "tour", "goal", None),
     ]
-    from pnpy.monitors.events import to_dict
+    from pnpy.runtime.monitors.events import to_dict
 
     for ev in events:
         line = encode_event(ev)

@@ -14,11 +14,11 @@ import pytest
 
 pytest.importorskip("rclpy")
 
-from pnpy.actions.bindings import BindingError  # noqa: E402
+from pnpy.runtime.actions.bindings import BindingError  # noqa: E402
 from pnpy.core.clock import VirtualClock  # noqa: E402
 from pnpy.core.executable import scripted_factory  # noqa: E402
 from pnpy.core.executor import Executor  # noqa: E402
-from pnpy.knowledge.kb import KnowledgeBase  # noqa: E402
+from pnpy.runtime.knowledge.kb import KnowledgeBase  # noqa: E402
 from pnpy.formats.loader import load_plan  # noqa: E402
 from pnpy.ros.bindings import parse_ros_bindings  # noqa: E402
 from pnpy.ros.conditions import EventTopic, FeedbackBoard, TopicConditions  # noqa: E402
@@ -34,7 +34,7 @@ from pnpy.ros.learning import PolicyControl, PolicySwitcher  # noqa: E402
 from pnpy.ros.plans import PlanFolder  # noqa: E402
 from pnpy.ros.status import StatusSink, active_places_text  # noqa: E402
 from pnpy.ros.supervisor import check_binding  # noqa: E402
-from pnpy.runner import Runner  # noqa: E402
+from pnpy.runtime.runner import Runner  # noqa: E402
 
 PLANS = Path(__file__).resolve().parent / "ros_helpers" / "plans"
 REPO = Path(__file__).resolve().parents[1]
@@ -386,7 +386,7 @@ def test_a_policy_switch_applies_from_the_next_choice_point_on() -> None:
 
     ex = Executor(plan, scripted_factory({}, 2), kb, observers=[kb, PolicySwitcher(control), Watch()])
     from pnpy.engagement.base import ScriptedSource
-    from pnpy.monitors.engagement import EngagementMonitor
+    from pnpy.runtime.monitors.engagement import EngagementMonitor
 
     control.begin(ex, EngagementMonitor(ScriptedSource([])), lambda: 0.0)
     for _ in range(6):

@@ -11,13 +11,13 @@ from pathlib import Path
 
 import pytest
 
-from pnpy.actions import Action, Bindings
+from pnpy.runtime.actions import Action, Bindings
 from pnpy.cli import main
 from pnpy.core.clock import VirtualClock, WallClock
 from pnpy.learning.store import EpisodeStore
 from pnpy.formats.loader import load_plan
-from pnpy.monitors import read_jsonl
-from pnpy.runner import Runner, run_plan
+from pnpy.runtime.monitors import read_jsonl
+from pnpy.runtime.runner import Runner, run_plan
 
 REPO = Path(__file__).resolve().parents[1]
 FIXTURES = Path(__file__).parent / "fixtures" / "run"
@@ -26,7 +26,7 @@ TOUR = str(FIXTURES / "tour.pnml")
 BINDINGS = str(FIXTURES / "tour_bindings.yaml")
 
 FAULTS = '''
-from pnpy.actions import Action
+from pnpy.runtime.actions import Action
 
 class Refuses(Action):
     def on_step(self):
@@ -87,7 +87,7 @@ def test_a_short_run_on_the_wall_clock():
 
 def test_stop_reasons(tmp_path):
     tour = load_plan(FIXTURES / "tour.pnml")
-    from pnpy.actions import load_bindings
+    from pnpy.runtime.actions import load_bindings
 
     b = load_bindings(BINDINGS)
     result = run_plan(tour, b, VirtualClock(dt=0.1))

@@ -73,7 +73,7 @@ actions:
 
 
 def _started(log: Path) -> list[str]:
-    from pnpy.monitors import read_jsonl
+    from pnpy.runtime.monitors import read_jsonl
 
     return [e["action"] for e in read_jsonl(log) if e["event"] == "action_started"]
 

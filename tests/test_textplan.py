@@ -11,7 +11,7 @@ import pytest
 
 from conftest import SHARED_PNP
 from pnpy.core.diagnostics import PlanError
-from pnpy.dryrun import dry_run
+from pnpy.tools.dryrun import dry_run
 from pnpy.exec_rules import apply_rules, parse_rules_file
 from pnpy.formats.textplan import read_text_plan
 from pnpy.formats.loader import load_plan

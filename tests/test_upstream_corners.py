@@ -6,7 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from conftest import run_cli
-from pnpy.dryrun import dry_run
+from pnpy.tools.dryrun import dry_run
 from pnpy.formats.pnml import read_pnml
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from yamlplan_helpers import plan_of, run, shape
 
-from pnpy.dryrun import WindowConditions
+from pnpy.tools.dryrun import WindowConditions
 from pnpy.core.executable import scripted_factory
 from pnpy.core.executor import Choice, Executor
 

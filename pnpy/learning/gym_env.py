@@ -43,7 +43,7 @@ except ImportError as exc:  # pragma: no cover - depends on the installed extras
 from pnpy.core.executor import Executor
 from pnpy.learning.mdp import LEVELS, Deployment, MdpState
 from pnpy.learning.session import LearningSession, Step
-from pnpy.runner import INTERRUPTED, STEP_LIMIT, TIME_LIMIT
+from pnpy.runtime.runner import INTERRUPTED, STEP_LIMIT, TIME_LIMIT
 
 __all__ = ["Decision", "MuseumEnv", "PlanEnv", "RunEpisode"]
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from typing import ClassVar
 
-from pnpy.actions import Action, Param
+from pnpy.runtime.actions import Action, Param
 from pnpy.museum.world import Happening, MuseumWorld
 
 

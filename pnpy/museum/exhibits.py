@@ -14,7 +14,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from pnpy.actions.located_yaml import Node, load_located
+from pnpy.runtime.actions.located_yaml import Node, load_located
 from pnpy.core.diagnostics import Location, PlanError
 
 __all__ = [

@@ -16,17 +16,17 @@ from typing import Any
 
 from pathlib import Path
 
-from pnpy.actions.bindings import Bindings, load_bindings
+from pnpy.runtime.actions.bindings import Bindings, load_bindings
 from pnpy.core.clock import VirtualClock
-from pnpy.knowledge.kb import KnowledgeBase
+from pnpy.runtime.knowledge.kb import KnowledgeBase
 from pnpy.learning.session import LearningSession, MonitorRecords
-from pnpy.monitors.engagement import EngagementMonitor
-from pnpy.monitors.recorder import EpisodeRecorder
+from pnpy.runtime.monitors.engagement import EngagementMonitor
+from pnpy.runtime.monitors.recorder import EpisodeRecorder
 from pnpy.museum.actions import use_world
 from pnpy.museum.exhibits import ExhibitMap
 from pnpy.museum.visitor import VisitorModel
 from pnpy.museum.world import MuseumWorld
-from pnpy.runner import Runner
+from pnpy.runtime.runner import Runner
 
 FLUENTS = ("visitorAsked", "stopPressed", "visitorLeft")
 

@@ -33,8 +33,8 @@ import threading
 from functools import partial
 from typing import Any, Callable, ClassVar
 
-from pnpy.actions.api import Action, ActionContext, ActionFailed
-from pnpy.actions.params import Param
+from pnpy.runtime.actions.api import Action, ActionContext, ActionFailed
+from pnpy.runtime.actions.params import Param
 from pnpy.ros.config import RosActionBinding
 from pnpy.ros.expr import read_path
 

@@ -2,11 +2,11 @@
 
 A ROS bindings file is an ordinary pnpy bindings file (``actions:``, ``timeout:``,
 ``conditions:``... see docs/actions.md) with one more top-level key, ``ros:`` (see
-`pnpy.ros.config` and docs/ros.md). The ordinary part is read by `pnpy.actions.bindings`
+`pnpy.ros.config` and docs/ros.md). The ordinary part is read by `pnpy.runtime.actions.bindings`
 itself: the ``ros:`` block is blanked out line for line (so every other line keeps its number)
 and the rest goes to `parse_bindings`. Each ``ros.actions`` entry then becomes a binding entry
 whose implementation is a generated `Action` class (`pnpy.ros.actions.action_class`), so
-`pnpy.actions.bind` checks plan parameters against it like any other action, and exact names
+`pnpy.runtime.actions.bind` checks plan parameters against it like any other action, and exact names
 and globs match in file order across both sections.
 """
 
@@ -15,14 +15,14 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from pnpy.actions.bindings import (
+from pnpy.runtime.actions.bindings import (
     BindingEntry,
     BindingError,
     Bindings,
     parse_bindings,
     read_bindings_text,
 )
-from pnpy.actions.located_yaml import Node, YamlLocError, load_located
+from pnpy.runtime.actions.located_yaml import Node, YamlLocError, load_located
 from pnpy.core.diagnostics import Location
 from pnpy.ros.actions import Endpoint, action_class
 from pnpy.ros.config import RosConfig, parse_ros_section

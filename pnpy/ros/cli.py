@@ -146,8 +146,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     outcomes: list[Any] = []
 
     def sinks() -> list[Any]:
-        from pnpy.monitors.console import ConsoleMonitor
-        from pnpy.monitors.jsonl import JsonlLog
+        from pnpy.runtime.monitors.console import ConsoleMonitor
+        from pnpy.runtime.monitors.jsonl import JsonlLog
 
         out: list[Any] = [_Outcomes(outcomes)]
         if not args.quiet:
@@ -180,7 +180,7 @@ class _Outcomes:
         self.out = out
 
     def on_event(self, ev: object) -> None:
-        from pnpy.monitors.events import RunEnded
+        from pnpy.runtime.monitors.events import RunEnded
 
         if isinstance(ev, RunEnded):
             self.out.append(ev)

@@ -35,9 +35,9 @@ import re
 from dataclasses import dataclass, field
 from typing import Any, Mapping
 
-from pnpy.actions.bindings import BindingError
-from pnpy.actions.located_yaml import Node
-from pnpy.actions.params import REQUIRED
+from pnpy.runtime.actions.bindings import BindingError
+from pnpy.runtime.actions.located_yaml import Node
+from pnpy.runtime.actions.params import REQUIRED
 from pnpy.core.diagnostics import Location
 from pnpy.ros.expr import ExprError, FieldTest, parse_test, parse_topic_test
 from pnpy.ros.interfaces import (

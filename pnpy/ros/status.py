@@ -1,10 +1,10 @@
 """What the node tells the robot: status, events, outcome and PNP's active places, as text.
 
-`StatusSink` is a monitor sink (pnpy.monitors): it turns a run's events into messages and hands
+`StatusSink` is a monitor sink (pnpy.runtime.monitors): it turns a run's events into messages and hands
 them to publish functions (the node's publishers; plain callables here, so this module has no
 ROS in it). The payloads are JSON objects:
 
-* events: every run event but the per-step ``step_done`` (``to_dict`` of pnpy.monitors.events:
+* events: every run event but the per-step ``step_done`` (``to_dict`` of pnpy.runtime.monitors.events:
   ``run_started``, ``action_started``, ``action_ended`` with status and reason,
   ``action_interrupted``, ``transition_taken`` with ``chosen_by``, ``marking_changed``,
   ``action_engagement``, ``run_ended``...), plus the node's own notes;
@@ -23,7 +23,7 @@ import math
 from typing import Any, Callable
 
 from pnpy.core.executor import SubPlanExecutable
-from pnpy.monitors.events import RunEnded, RunStarted, StepDone, to_dict
+from pnpy.runtime.monitors.events import RunEnded, RunStarted, StepDone, to_dict
 
 __all__ = ["StatusSink", "active_places_text", "dumps"]
 

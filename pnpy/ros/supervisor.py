@@ -3,7 +3,7 @@
 `Supervisor` owns the one thread that plays the token game. It waits for a start request, wires
 one run (a fresh knowledge base fed by the node's condition sources, the bound actions, the
 engagement monitor, the status sink, the choice policy) and runs it with pnpy's run loop
-(`pnpy.runner.Runner`) on the node's clock, then publishes the outcome and waits for the next
+(`pnpy.runtime.runner.Runner`) on the node's clock, then publishes the outcome and waits for the next
 request. Requests come from ROS callbacks on other threads and never wait for the plan:
 
 * ``start(name)``: find and bind the plan at once (a bad name or binding is refused with the
@@ -21,17 +21,17 @@ import threading
 from dataclasses import dataclass
 from typing import Any, Callable, Iterable
 
-from pnpy.actions.adapter import ActionFactory, bind
-from pnpy.actions.bindings import BindingError
+from pnpy.runtime.actions.adapter import ActionFactory, bind
+from pnpy.runtime.actions.bindings import BindingError
 from pnpy.core.clock import Clock, VirtualClock
 from pnpy.core.diagnostics import PlanError
-from pnpy.knowledge.kb import KnowledgeBase
-from pnpy.monitors.engagement import EngagementMonitor
+from pnpy.runtime.knowledge.kb import KnowledgeBase
+from pnpy.runtime.monitors.engagement import EngagementMonitor
 from pnpy.core.plan import Plan
 from pnpy.ros.bindings import RosBindings
 from pnpy.ros.learning import PolicyControl, PolicySwitcher
 from pnpy.ros.plans import PlanFolder
-from pnpy.runner import Runner, RunResult
+from pnpy.runtime.runner import Runner, RunResult
 
 __all__ = ["RunOutcome", "Supervisor"]
 
@@ -191,7 +191,7 @@ class Supervisor:
             monitor = EngagementMonitor(_NoSamples())  # not watching: it records nothing
         recorder = None
         if self.policy.store is not None:
-            from pnpy.monitors.recorder import EpisodeRecorder
+            from pnpy.runtime.monitors.recorder import EpisodeRecorder
 
             recorder = EpisodeRecorder(self.policy.store)
             sinks.append(recorder)

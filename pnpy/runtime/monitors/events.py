@@ -2,7 +2,7 @@
 
 The executor emits bare events (`pnpy.core.executor.StepStarted`, ``TransitionFired``,
 ``ActionEvent``, ``PlanEnded``) with step numbers and indices. The `Monitors` hub
-(`pnpy.monitors.hub`) turns them into these: every event has the clock time ``t``, places and
+(`pnpy.runtime.monitors.hub`) turns them into these: every event has the clock time ``t``, places and
 transitions are named by their ids, an action's end says why it ended, and the marking is
 reported as the places whose token count changed during a step.
 
@@ -139,7 +139,7 @@ class ActionError(RunEvent):
 
 @dataclass(frozen=True, slots=True)
 class ActionEngagement(RunEvent):
-    """Engagement measured while one action ran (`pnpy.monitors.engagement`)."""
+    """Engagement measured while one action ran (`pnpy.runtime.monitors.engagement`)."""
 
     plan: str
     action: str

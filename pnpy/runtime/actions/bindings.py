@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from pnpy.actions.located_yaml import Node, YamlLocError, load_located
+from pnpy.runtime.actions.located_yaml import Node, YamlLocError, load_located
 from pnpy.core.diagnostics import Location, PlanError, display_path
 
 __all__ = ["BindingEntry", "BindingError", "Bindings", "ConditionsConfig", "load_bindings", "parse_bindings"]

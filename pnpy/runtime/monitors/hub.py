@@ -19,7 +19,7 @@ from typing import Any, Iterable
 
 from pnpy.core.clock import Clock
 from pnpy.core.executor import ActionEvent, Executor, PlanEnded, StepStarted, SubPlanExecutable, TransitionFired
-from pnpy.monitors.events import (
+from pnpy.runtime.monitors.events import (
     ActionEnded,
     ActionError,
     ActionInterrupted,

@@ -28,7 +28,7 @@ from typing import Any, Callable
 
 from pnpy.core.clock import Clock
 from pnpy.engagement.base import EngagementSample, EngagementSource
-from pnpy.monitors.events import (
+from pnpy.runtime.monitors.events import (
     ActionEnded,
     ActionEngagement,
     ActionInterrupted,

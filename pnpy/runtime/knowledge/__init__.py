@@ -2,7 +2,7 @@
 and pluggable sources. See docs/actions.md ("Conditions")."""
 
 from pnpy.core.builtin_conditions import ActionClock, parse_builtin
-from pnpy.knowledge.kb import KnowledgeBase
-from pnpy.knowledge.sources import CallableSource, DictSource, PushSource, guard_source
+from pnpy.runtime.knowledge.kb import KnowledgeBase
+from pnpy.runtime.knowledge.sources import CallableSource, DictSource, PushSource, guard_source
 
 __all__ = ["ActionClock", "CallableSource", "DictSource", "KnowledgeBase", "PushSource", "guard_source", "parse_builtin"]

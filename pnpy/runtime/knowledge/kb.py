@@ -7,7 +7,7 @@ An atom's value is looked up, once per step, in this order:
 2. events: an event that was posted and has not expired is true, and is *consumed* by the step
    that reads it (it is gone from the next step on); a known event that is not pending is false;
 3. fluents: true, false or unknown (None); a fluent older than its staleness limit is unknown;
-4. sources, in the order added (`pnpy.knowledge.sources`): the first that knows (not None) wins;
+4. sources, in the order added (`pnpy.runtime.knowledge.sources`): the first that knows (not None) wins;
    a source that raises or blocks counts as unknown;
 5. otherwise unknown -- or false with ``closed_world=True``.
 
@@ -27,7 +27,7 @@ from typing import Any, Iterable
 
 from pnpy.core.clock import Clock, VirtualClock
 from pnpy.core.builtin_conditions import ActionClock, Builtin, parse_builtin
-from pnpy.knowledge.sources import Source, guard_source
+from pnpy.runtime.knowledge.sources import Source, guard_source
 
 __all__ = ["KnowledgeBase"]
 

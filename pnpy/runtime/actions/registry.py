@@ -28,7 +28,7 @@ from pathlib import Path
 from types import ModuleType
 from typing import Iterable
 
-from pnpy.actions.api import Action, ThreadedAction, default_action_name
+from pnpy.runtime.actions.api import Action, ThreadedAction, default_action_name
 from pnpy.core.diagnostics import Location, display_path
 
 __all__ = ["ENTRY_POINT_GROUP", "Registry", "RegistryError", "find_actions_dirs"]
@@ -184,7 +184,7 @@ class Registry:
 
     def _check_class(self, obj: object, ref: str) -> type[Action]:
         if not _is_action_class(obj):
-            raise RegistryError(f"{ref!r} is {obj!r}, not a subclass of pnpy.actions.Action")
+            raise RegistryError(f"{ref!r} is {obj!r}, not a subclass of pnpy.runtime.actions.Action")
         return obj  # type: ignore[return-value]
 
     def _entry_points(self) -> list:

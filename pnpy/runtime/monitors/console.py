@@ -12,7 +12,7 @@ import sys
 import time
 from typing import TextIO
 
-from pnpy.monitors.events import (
+from pnpy.runtime.monitors.events import (
     ActionEnded,
     ActionEngagement,
     ActionError,

@@ -1,9 +1,9 @@
 """Monitors: the hub that turns executor events into timed run events, and the sinks that watch a
 run (console, JSONL log, engagement per action, episode recorder). See docs/monitors.md."""
 
-from pnpy.monitors.console import ConsoleMonitor
-from pnpy.monitors.engagement import EngagementMonitor, EngagementRecord, level_of
-from pnpy.monitors.events import (
+from pnpy.runtime.monitors.console import ConsoleMonitor
+from pnpy.runtime.monitors.engagement import EngagementMonitor, EngagementRecord, level_of
+from pnpy.runtime.monitors.events import (
     ActionEnded,
     ActionEngagement,
     ActionError,
@@ -18,9 +18,9 @@ from pnpy.monitors.events import (
     TransitionTaken,
     to_dict,
 )
-from pnpy.monitors.hub import Monitors
-from pnpy.monitors.jsonl import JsonlLog, read_jsonl
-from pnpy.monitors.recorder import EpisodeRecorder
+from pnpy.runtime.monitors.hub import Monitors
+from pnpy.runtime.monitors.jsonl import JsonlLog, read_jsonl
+from pnpy.runtime.monitors.recorder import EpisodeRecorder
 
 __all__ = [
     "ActionEnded",

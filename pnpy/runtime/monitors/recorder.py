@@ -13,7 +13,7 @@ from __future__ import annotations
 import logging
 from typing import Any
 
-from pnpy.monitors.events import ActionEngagement, RunEnded, RunStarted
+from pnpy.runtime.monitors.events import ActionEngagement, RunEnded, RunStarted
 
 __all__ = ["EpisodeRecorder"]
 

@@ -28,13 +28,13 @@ import threading
 from dataclasses import dataclass
 from typing import Any, Callable, Iterable
 
-from pnpy.actions.adapter import ActionFactory, BoundAction, bind
-from pnpy.actions.bindings import Bindings
-from pnpy.actions.registry import Registry
+from pnpy.runtime.actions.adapter import ActionFactory, BoundAction, bind
+from pnpy.runtime.actions.bindings import Bindings
+from pnpy.runtime.actions.registry import Registry
 from pnpy.core.clock import Clock
 from pnpy.core.executor import GOAL, RUNNING, ChoicePolicy, Executor
-from pnpy.knowledge.kb import KnowledgeBase
-from pnpy.monitors.hub import Monitors
+from pnpy.runtime.knowledge.kb import KnowledgeBase
+from pnpy.runtime.monitors.hub import Monitors
 from pnpy.core.plan import Plan
 
 __all__ = ["RunResult", "Runner", "run_plan"]

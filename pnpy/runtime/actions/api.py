@@ -19,7 +19,7 @@ Reports are picked up at the action's next step, on the executor's thread, so a 
 always sees one consistent state. An action whose work blocks subclasses `ThreadedAction` and
 writes ``run()``. Raising `ActionFailed` in a hook fails the action with that reason; any other
 exception fails it with reason ``exception`` (traceback in the log). Hooks never see the
-executor: the adapter in `pnpy.actions.adapter` turns PNP's calls into this lifecycle.
+executor: the adapter in `pnpy.runtime.actions.adapter` turns PNP's calls into this lifecycle.
 """
 
 from __future__ import annotations
@@ -30,7 +30,7 @@ import threading
 from dataclasses import dataclass, field
 from typing import Any, ClassVar, Mapping
 
-from pnpy.actions.params import Args
+from pnpy.runtime.actions.params import Args
 from pnpy.core.clock import Clock, VirtualClock
 
 __all__ = ["Action", "ActionContext", "ActionFailed", "Outcome", "ThreadedAction", "default_action_name"]
@@ -59,7 +59,7 @@ class ActionContext:
     args: Args = field(default_factory=Args)
     clock: Clock = field(default_factory=VirtualClock)
     kb: Any = None
-    """The run's knowledge base (`pnpy.knowledge.KnowledgeBase`), so sensing actions can set fluents."""
+    """The run's knowledge base (`pnpy.runtime.knowledge.KnowledgeBase`), so sensing actions can set fluents."""
     log: logging.Logger = field(default_factory=lambda: logging.getLogger("pnpy.actions"))
 
 

@@ -22,7 +22,7 @@ from json.encoder import encode_basestring
 from pathlib import Path
 from typing import Any, Iterable, TextIO
 
-from pnpy.monitors.events import RunEnded, RunEvent, StepDone, TransitionTaken, event_name, to_dict
+from pnpy.runtime.monitors.events import RunEnded, RunEvent, StepDone, TransitionTaken, event_name, to_dict
 
 __all__ = ["JsonlLog", "encode_event", "read_jsonl"]
 
