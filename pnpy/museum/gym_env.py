@@ -38,7 +38,7 @@ try:
     import gymnasium as gym
     from gymnasium import spaces
 except ImportError as exc:  # pragma: no cover - depends on the installed extras
-    raise ImportError("pnpy.learning.gym_env needs gymnasium: pip install 'pnpy[gym]'") from exc
+    raise ImportError("pnpy.museum.gym_env needs gymnasium: pip install 'pnpy[gym]'") from exc
 
 from pnpy.core.executor import Executor
 from pnpy.learning.mdp import LEVELS, Deployment, MdpState
@@ -457,4 +457,4 @@ class MuseumEnv(PlanEnv):
 
 
 if "pnpy/Museum-v0" not in gym.registry:
-    gym.register("pnpy/Museum-v0", entry_point="pnpy.learning.gym_env:MuseumEnv")
+    gym.register("pnpy/Museum-v0", entry_point="pnpy.museum.gym_env:MuseumEnv")
