@@ -120,7 +120,7 @@ def test_package_and_cli_import_without_torch_or_opencv() -> None:
         "    sys.modules[name] = None  # makes any import of it fail\n"
         "import argparse\n"
         "import pnpy.engagement as e\n"
-        "import pnpy.engagement.cli as cli\n"
+        "import pnpy.cli.engagement as cli\n"
         "import pnpy.engagement.config, pnpy.engagement.pipeline, pnpy.engagement.sources\n"
         "import pnpy.engagement.annotations\n"
         "s = e.ScriptedSource([e.EngagementSample(0.0, 0.5)])\n"

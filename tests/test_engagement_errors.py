@@ -12,7 +12,7 @@ cv2 = pytest.importorskip("cv2")
 pytest.importorskip("torch")
 import numpy as np  # noqa: E402
 
-from pnpy.engagement.cli import main  # noqa: E402
+from pnpy.cli.engagement import main  # noqa: E402
 from pnpy.engagement.synthetic import write_dataset, write_labelled_video  # noqa: E402
 
 TINY = ["--image-size", "16", "--channels", "4", "--hidden", "4", "--no-progress"]
@@ -157,7 +157,7 @@ def test_train_with_too_little_data_to_validate(
 
 
 def test_a_real_process_exits_non_zero_without_a_traceback(tmp_path: Path) -> None:
-    code = "import sys; from pnpy.engagement.cli import main; sys.exit(main())"
+    code = "import sys; from pnpy.cli.engagement import main; sys.exit(main())"
     result = subprocess.run(
         [sys.executable, "-c", code, "predict", str(tmp_path / "gone.mp4"), "--baseline"],
         capture_output=True,
@@ -172,7 +172,7 @@ def test_a_real_process_exits_non_zero_without_a_traceback(tmp_path: Path) -> No
 def test_without_the_vision_extra_the_commands_say_so(tmp_path: Path) -> None:
     code = (
         "import sys; sys.modules['torch'] = None\n"
-        "from pnpy.engagement.cli import main; sys.exit(main())"
+        "from pnpy.cli.engagement import main; sys.exit(main())"
     )
     result = subprocess.run(
         [sys.executable, "-c", code, "predict", str(tmp_path / "x.avi"), "--baseline"],
@@ -188,7 +188,7 @@ def test_without_tqdm_or_matplotlib_predict_still_runs_or_says_why(tmp_path: Pat
     clip = write_labelled_video(tmp_path / "c.avi", 2, fps=10, size=24).video
     code = (
         "import sys; sys.modules['tqdm'] = None; sys.modules['matplotlib'] = None\n"
-        "from pnpy.engagement.cli import main; sys.exit(main())"
+        "from pnpy.cli.engagement import main; sys.exit(main())"
     )
     ok = subprocess.run(
         [

@@ -12,7 +12,7 @@ torch = pytest.importorskip("torch")
 cv2 = pytest.importorskip("cv2")
 import numpy as np  # noqa: E402
 
-from pnpy.engagement.cli import main  # noqa: E402
+from pnpy.cli.engagement import main  # noqa: E402
 from pnpy.engagement.metrics import spearman  # noqa: E402
 from pnpy.engagement.synthetic import write_dataset, write_labelled_video  # noqa: E402
 

@@ -7,7 +7,7 @@ that import torch / OpenCV themselves:
 - ``pnpy.engagement.sources``: camera, video file, image folder and pushed-frame sources.
 - ``pnpy.engagement.baseline``: OpenCV face-detection engagement, no weights needed.
 - ``pnpy.engagement.model`` / ``predictor``: the CNN + LSTM model of Del Duchetto et al. 2020.
-- ``pnpy.engagement.cli``: the ``pnpy engagement train|predict`` commands.
+- ``pnpy.cli.engagement``: the ``pnpy engagement train|predict`` commands.
 """
 
 from __future__ import annotations

@@ -17,11 +17,11 @@ import logging
 import sys
 from typing import Any
 
+from pnpy.cli.common import EXIT_INTERRUPTED, EXIT_OK, EXIT_PLAN_FAILED, UsageError
 from pnpy.settings import POLICIES
 
 __all__ = ["cmd_run", "register"]
 
-EXIT_OK, EXIT_ERROR, EXIT_USAGE, EXIT_PLAN_FAILED, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
 VIRTUAL_DEFAULT_MAX_SECONDS = 3600.0
 
 
@@ -56,8 +56,6 @@ def register(subparsers: Any) -> None:
 
 
 def _usage(message: str) -> Exception:
-    from pnpy.cli import UsageError
-
     return UsageError(message)
 
 

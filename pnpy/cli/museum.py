@@ -6,6 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from pnpy.cli.common import UsageError
 from pnpy.museum.visitor import DEFAULT_MODEL
 
 
@@ -34,7 +35,6 @@ def _usage(parser: argparse.ArgumentParser) -> int:
 
 
 def cmd_best_fixed(args: argparse.Namespace) -> int:
-    from pnpy.cli import UsageError
     from pnpy.core.diagnostics import PlanError
     from pnpy.museum.reference import reference_for
     from pnpy.museum.visitor import VisitorModelError

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from pnpy.cli.common import UsageError
 from pnpy.settings import POLICIES
 
 
@@ -53,8 +54,6 @@ def cmd_study(args: argparse.Namespace) -> int:
 
     for name in ("static", "learning", "evaluation", "verification"):
         if getattr(args, name) < 0:
-            from pnpy.cli import UsageError
-
             raise UsageError(f"--{name} must not be negative")
     cfg = StudyConfig(
         out=Path(args.out),

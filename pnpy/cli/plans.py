@@ -1,4 +1,4 @@
-"""The `pnpy` command: validate, analyze, render, dry-run, convert and the later verbs.
+"""`pnpy validate`, `analyze`, `render`, `convert` and `dry-run`: the commands over plan files.
 
 Every plan problem is printed as one `file:line:col: message` line with a non-zero exit
 (1 for a bad plan, 2 for bad usage); a traceback is shown only with PNPY_DEBUG=1.
@@ -7,50 +7,13 @@ Every plan problem is printed as one `file:line:col: message` line with a non-ze
 from __future__ import annotations
 
 import argparse
-import importlib
 import json
-import os
 import sys
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any, Sequence
 
+from pnpy.cli.common import EXIT_ERROR, EXIT_OK, UsageError, key_values, non_negative_int
 from pnpy.core.diagnostics import Diagnostic, Location, PlanError, display_path
-
-EXIT_OK, EXIT_ERROR, EXIT_USAGE, EXIT_PLAN_FAILED = 0, 1, 2, 3
-
-# Modules that add their own sub-commands: each has register(subparsers).
-PLUGIN_COMMANDS = (
-    "pnpy.runner_cli",
-    "pnpy.learning.cli",
-    "pnpy.museum.cli",
-    "pnpy.museum.reference_cli",
-    "pnpy.engagement.cli",
-    "pnpy.ros.cli",
-)
-
-
-class UsageError(Exception):
-    """A command line that does not make sense (exit 2)."""
-
-
-def _key_values(items: Sequence[str], what: str, convert: Callable[[str], object]) -> dict:
-    out: dict = {}
-    for item in items:
-        name, sep, value = item.partition("=")
-        if not sep or not name:
-            raise UsageError(f"{what} {item!r} is not NAME=VALUE")
-        try:
-            out.setdefault(name, []).append(convert(value))
-        except ValueError as exc:
-            raise UsageError(f"{what} {item!r}: {exc}") from None
-    return out
-
-
-def _positive_int(text: str) -> int:
-    value = int(text)
-    if value < 0:
-        raise ValueError("must not be negative")
-    return value
 
 
 # -- validate -----------------------------------------------------------------------------
@@ -275,9 +238,9 @@ def cmd_dry_run(args: argparse.Namespace) -> int:
     from pnpy.tools.dryrun import dry_run, parse_window, write_jsonl
     from pnpy.formats.loader import load_plan
 
-    durations = {k: v[-1] for k, v in _key_values(args.duration, "--duration", _positive_int).items()}
-    failures = {k: v[-1] for k, v in _key_values(args.fail, "--fail", _positive_int).items()}
-    windows = _key_values(args.condition, "--condition", parse_window)
+    durations = {k: v[-1] for k, v in key_values(args.duration, "--duration", non_negative_int).items()}
+    failures = {k: v[-1] for k, v in key_values(args.fail, "--fail", non_negative_int).items()}
+    windows = key_values(args.condition, "--condition", parse_window)
     plan = load_plan(args.plan)
     record = dry_run(plan, args.steps, durations, windows, strict=args.strict, failures=failures)
     if args.trace == "jsonl":
@@ -308,14 +271,8 @@ def print_dry_run(plan, record) -> None:
 # -- parser -------------------------------------------------------------------------------
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="pnpy",
-        description="Petri Net Plans for robots: validate, analyse, render, dry-run and run plans.",
-    )
-    parser.add_argument("--version", action="version", version=f"pnpy {_version()}")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-
+def register(sub: argparse._SubParsersAction) -> None:
+    """validate, analyze, render, convert and dry-run."""
     p = sub.add_parser("validate", help="check plans; errors and warnings as file:line:col")
     p.add_argument("plans", nargs="+", metavar="PLAN|DIR")
     p.add_argument("--conditions", help="comma-separated condition vocabulary: warn on guards over other atoms")
@@ -362,52 +319,3 @@ def build_parser() -> argparse.ArgumentParser:
         " action's own end, actions left at the end not reported",
     )
     p.set_defaults(func=cmd_dry_run)
-
-    for module in PLUGIN_COMMANDS:
-        try:
-            mod = importlib.import_module(module)
-        except ModuleNotFoundError as exc:
-            if exc.name and (exc.name == module or module.startswith(exc.name + ".")):
-                continue
-            raise
-        mod.register(sub)
-    return parser
-
-
-def _version() -> str:
-    try:
-        from importlib.metadata import version
-
-        return version("pnpy")
-    except Exception:
-        return "unknown"
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    if not getattr(args, "func", None):
-        parser.print_help()
-        return EXIT_USAGE
-    try:
-        return int(args.func(args) or 0)
-    except PlanError as exc:
-        print(f"{exc}", file=sys.stderr)
-        return EXIT_ERROR
-    except UsageError as exc:
-        print(f"pnpy {args.command}: {exc}", file=sys.stderr)
-        return EXIT_USAGE
-    except KeyboardInterrupt:
-        print("pnpy: interrupted", file=sys.stderr)
-        return 130
-    except BrokenPipeError:
-        return EXIT_OK
-    except Exception as exc:  # last resort: one line, traceback only when asked
-        if os.environ.get("PNPY_DEBUG"):
-            raise
-        print(f"pnpy {args.command}: error: {exc} (set PNPY_DEBUG=1 for the traceback)", file=sys.stderr)
-        return EXIT_ERROR
-
-
-if __name__ == "__main__":
-    sys.exit(main())

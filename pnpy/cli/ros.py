@@ -23,6 +23,7 @@ import logging
 import sys
 from typing import Any
 
+from pnpy.cli.common import UsageError
 from pnpy.settings import POLICIES
 
 __all__ = ["register"]
@@ -90,8 +91,6 @@ def register(subparsers: Any) -> None:
 
 
 def _usage(message: str) -> Exception:
-    from pnpy.cli import UsageError
-
     return UsageError(message)
 
 

@@ -1,0 +1,7 @@
+"""`python -m pnpy.cli ...`: the `pnpy` command."""
+
+import sys
+
+from pnpy.cli import main
+
+sys.exit(main())
