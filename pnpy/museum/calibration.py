@@ -4,7 +4,7 @@
 (describeTour, then gotoExhibit_k, describeExhibit, describeMoreExhibit only when asked, for
 k = 1..n, then endTour), or in another exhibit order / describe-more rule, by calling the
 model directly. `statistics` summarises many such tours as the paper reports the static
-deployment; `python -m pnpy.museum.visitor --calibrate` prints them. `TourRun` is one tour
+deployment; `python -m pnpy.museum.calibration --calibrate` prints them. `TourRun` is one tour
 in progress; it can be cloned, so that `pnpy.museum.reference` can branch many policies off
 one visitor.
 
@@ -24,6 +24,7 @@ import copy
 import math
 import random
 import statistics as stats_mod
+import sys
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 
@@ -380,8 +381,8 @@ def format_statistics(s: CalibrationStats) -> str:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Command line of `python -m pnpy.museum.visitor`."""
-    ap = argparse.ArgumentParser(prog="python -m pnpy.museum.visitor", description=__doc__.splitlines()[0])
+    """Command line of `python -m pnpy.museum.calibration`."""
+    ap = argparse.ArgumentParser(prog="python -m pnpy.museum.calibration", description=__doc__.splitlines()[0])
     ap.add_argument("--calibrate", action="store_true", help="simulate static tours and print the statistics")
     ap.add_argument("--model", default=DEFAULT_MODEL, help="visitor model as module:Class (default: %(default)s)")
     ap.add_argument("--exhibits", default=None, help="exhibit map (default: plans/museum/exhibits.data.yaml)")
@@ -424,3 +425,7 @@ def _parse_order(text: str) -> Order:
         return [int(k) for k in text.split(",") if k.strip()]
     except ValueError:
         raise ValueError(f"--order {text!r}: use static, nearest, appeal or exhibit ids as 3,1,2") from None
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -678,7 +678,7 @@ def reference_for(
 
     `search` takes `best_fixed`'s settings (seed, confirm_tours, first_tours, growth, keep,
     finalists, rules). The default model gets the map's appeal (`exhibits=`), as
-    `python -m pnpy.museum.visitor --calibrate` does. Errors: VisitorModelError, ExhibitError.
+    `python -m pnpy.museum.calibration --calibrate` does. Errors: VisitorModelError, ExhibitError.
     """
     path = Path(exhibits_path) if exhibits_path is not None else default_exhibits_path()
     params = map_params(model_spec, None if exhibits_path is None else str(exhibits_path), model_params)

@@ -10,7 +10,7 @@ engagement over the action (about 1 Hz samples in [0, 1]), whether it asks for m
 `DefaultVisitorModel` is calibrated to what the paper reports of the static tours (about 18%
 completed, most drop-outs early and at LOW engagement, a LOW first stop costing about 20
 points of continuation); see docs/museum.md, "Visitor models", and
-`python -m pnpy.museum.visitor --calibrate`.
+`python -m pnpy.museum.calibration --calibrate`.
 """
 
 from __future__ import annotations
@@ -445,13 +445,3 @@ class DefaultVisitor:
 def _clip(v: float) -> float:
     return 0.0 if v < 0.0 else 1.0 if v > 1.0 else v
 
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """`python -m pnpy.museum.visitor --calibrate`: the calibration statistics of a model."""
-    from pnpy.museum.calibration import main as calibrate_main
-
-    return calibrate_main(argv)
-
-
-if __name__ == "__main__":
-    sys.exit(main())
