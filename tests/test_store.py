@@ -19,8 +19,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from pnpy.learning import store as store_module
-from pnpy.learning import store_schema
+from pnpy.learning.store import episodes as store_module
+from pnpy.learning.store import schema as store_schema
 from pnpy.learning.store import (
     ActionEngagement,
     Episode,

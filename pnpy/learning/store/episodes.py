@@ -1,231 +1,40 @@
-"""SQLite episode store: every robot run, step by step, in one durable file.
+"""The episode store itself: `EpisodeStore`, its SQL, and its transactions.
 
-Months of museum tours end up here: episodes, the (state, action, next
-state, reward) steps that rebuild a learner, the engagement measured during
-each action, and the learner's settings. Only the standard library's
-``sqlite3`` is used.
-
-Guarantees (see docs/store.md):
-
-* every ``record_*`` / ``begin`` / ``end`` call is its own committed, fsynced
-  transaction, so a run killed at any moment loses at most the call in flight;
-* an episode whose writing process died is marked ``aborted`` the next time a
-  writer opens the file;
-* the schema is versioned and migrated forward atomically on open;
-* WAL journaling lets a reader (``read_only=True``) read while a writer writes.
+Guarantees (see docs/store.md and `pnpy.learning.store`): every write is one committed,
+fsynced transaction; episodes of dead writers are marked ``aborted`` when a writer opens the
+file (`liveness`); the schema is migrated forward on open (`schema`); values are checked
+before any SQL (`validation`); CSV export and backup are in `export`.
 """
 
 from __future__ import annotations
 
-import csv
 import json
-import math
-import numbers
 import os
-import socket
 import sqlite3
 import threading
-import uuid
 import weakref
 from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
-from dataclasses import dataclass
 from pathlib import Path
 from types import TracebackType
-from typing import Any, NamedTuple
+from typing import Any
 
-from pnpy.learning import store_schema as schema
+from pnpy.learning.store.export import backup_file, export_tables
+from pnpy.learning.store.liveness import LIVE_TOKENS, new_writer, writer_alive
+from pnpy.learning.store.records import ABORTED, ActionEngagement, Episode, Step, StoreError, Transition
+from pnpy.learning.store.schema import APPLICATION_ID, CURRENT_VERSION, LEVELS, migrate
+from pnpy.learning.store.validation import count_arg, json_arg, name_arg, number_arg, text_arg
 
-__all__ = [
-    "ActionEngagement",
-    "Episode",
-    "EpisodeStore",
-    "KNOWN_OUTCOMES",
-    "Step",
-    "StoreError",
-    "Transition",
-]
-
-#: Outcomes the executor uses; any non-empty string is accepted. ``aborted``
-#: is what the store writes for episodes whose process died.
-KNOWN_OUTCOMES: tuple[str, ...] = ("goal", "ended", "stopped", "abandoned", "fail", "aborted")
-ABORTED = "aborted"
+__all__ = ["EpisodeStore"]
 
 _BATCH = 1000  # rows fetched per query by the iterators (bounded memory, no long reads)
-
-# Tokens of the stores open in this process: an episode written by this
-# process is alive exactly while the store that began it is open.
-_LIVE_TOKENS: set[str] = set()
-
-
-class StoreError(Exception):
-    """A problem with the store file or its use, with the file named in the message."""
-
-
-@dataclass(frozen=True)
-class Episode:
-    """One row of ``episodes``; ``outcome``/``ended_at`` are None while it runs."""
-
-    id: int
-    plan: str
-    policy: str
-    started_at: float
-    ended_at: float | None
-    outcome: str | None
-    meta: dict[str, Any]
-
-
-@dataclass(frozen=True)
-class Step:
-    """One row of ``steps``: the transition taken at step ``h`` of an episode."""
-
-    episode_id: int
-    h: int
-    state: str
-    action: str
-    next_state: str
-    reward: float
-    policy: str
-    t: float
-
-
-@dataclass(frozen=True)
-class ActionEngagement:
-    """Engagement measured while one action ran (``mean``/``level`` None without samples)."""
-
-    episode_id: int
-    seq: int
-    action: str
-    place: str
-    started_at: float
-    ended_at: float
-    mean: float | None
-    count: int
-    level: str | None
-
-
-class Transition(NamedTuple):
-    """What a learner needs from a step, in the order UCBVI counts it."""
-
-    h: int
-    state: str
-    action: str
-    reward: float
-    next_state: str
-
-
-# --------------------------------------------------------------------- writers
-
-
-def _process_start(pid: int) -> int | None:
-    """Start time of ``pid`` in clock ticks since boot (Linux), to detect PID reuse."""
-    try:
-        stat = Path(f"/proc/{pid}/stat").read_text()
-    except OSError:
-        return None
-    fields = stat[stat.rfind(")") + 2 :].split()
-    try:
-        return int(fields[19])  # field 22 of stat; fields[0] is field 3
-    except (IndexError, ValueError):
-        return None
-
-
-def _process_alive(pid: int, start: int | None) -> bool:
-    """Whether process ``pid`` (started at ``start`` if known) still runs on this host."""
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        pass  # exists, owned by another user
-    except OSError:
-        return True  # cannot tell: never abort a possibly live run
-    try:
-        stat = Path(f"/proc/{pid}/stat").read_text()
-        if stat[stat.rfind(")") + 2 :].split()[0] == "Z":
-            return False  # zombie: dead, not yet reaped
-    except (OSError, IndexError):
-        pass
-    return start is None or _process_start(pid) in (None, start)
-
-
-def _new_writer() -> dict[str, Any]:
-    """Identity of this store object as a writer, stored with the episodes it begins."""
-    pid = os.getpid()
-    return {
-        "host": socket.gethostname(),
-        "pid": pid,
-        "start": _process_start(pid),
-        "token": uuid.uuid4().hex,
-    }
-
-
-def _writer_alive(writer: str | None) -> bool:
-    """Whether the writer recorded in an episode may still be running."""
-    if not writer:
-        return False
-    try:
-        info = json.loads(writer)
-        host, pid, start, token = info["host"], int(info["pid"]), info["start"], info["token"]
-    except (ValueError, TypeError, KeyError):
-        return False
-    if host != socket.gethostname():
-        return False  # WAL needs one host: the file was moved here, its writer is gone
-    if pid == os.getpid():
-        return token in _LIVE_TOKENS
-    return _process_alive(pid, start)
-
-
-# ------------------------------------------------------------------ validation
-
-
-def _text(name: str, value: object) -> str:
-    """Check a text argument (the store keeps keys opaque but never half-written)."""
-    if not isinstance(value, str):
-        raise TypeError(f"{name} must be str, not {type(value).__name__}")
-    return value
-
-
-def _name(name: str, value: object) -> str:
-    """Check a non-empty text argument such as a plan, policy or outcome."""
-    if not _text(name, value):
-        raise ValueError(f"{name} must not be empty")
-    return value  # type: ignore[return-value]
-
-
-def _number(name: str, value: object) -> float:
-    """Check a finite real, numpy scalars included (SQLite would store NaN as NULL)."""
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise TypeError(f"{name} must be a number, not {type(value).__name__}")
-    number = float(value)
-    if not math.isfinite(number):
-        raise ValueError(f"{name} must be finite, got {value!r}")
-    return number
-
-
-def _count(name: str, value: object) -> int:
-    """Check a non-negative integer, numpy integers included (sqlite3 cannot bind those)."""
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-        raise TypeError(f"{name} must be an integer, not {type(value).__name__}")
-    integer = int(value)
-    if integer < 0:
-        raise ValueError(f"{name} must be >= 0, got {integer}")
-    return integer
-
-
-def _json(name: str, value: object) -> str:
-    """Encode a JSON value strictly (no NaN/Infinity, which JSON cannot hold)."""
-    try:
-        return json.dumps(value, sort_keys=True, allow_nan=False)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} is not JSON-serialisable: {exc}") from exc
 
 
 def _by_episode(alias: str, episode_id: int | None) -> tuple[str, tuple[Any, ...]]:
     """WHERE clause and parameters selecting one episode's rows, or all rows."""
     if episode_id is None:
         return "1", ()
-    return f"{alias}.episode_id = ?", (_count("episode_id", episode_id),)
+    return f"{alias}.episode_id = ?", (count_arg("episode_id", episode_id),)
 
 
 # ----------------------------------------------------------------------- store
@@ -254,7 +63,7 @@ class EpisodeStore:
         self._path = Path(path)
         self._read_only = read_only
         self._lock = threading.RLock()
-        self._writer = _new_writer()
+        self._writer = new_writer()
         self._writer_json = json.dumps(self._writer, sort_keys=True)
         self._conn: sqlite3.Connection | None = None
         self.aborted_on_open: tuple[int, ...] = ()
@@ -265,8 +74,8 @@ class EpisodeStore:
                 self._check_readable()
             else:
                 self._prepare_writer()
-                _LIVE_TOKENS.add(self._writer["token"])
-                weakref.finalize(self, _LIVE_TOKENS.discard, self._writer["token"])
+                LIVE_TOKENS.add(self._writer["token"])
+                weakref.finalize(self, LIVE_TOKENS.discard, self._writer["token"])
                 self.aborted_on_open = self.mark_aborted()
         except StoreError:
             self._close_quietly()
@@ -308,22 +117,22 @@ class EpisodeStore:
     def _check_header(self, app_id: int, version: int, objects: int) -> None:
         """Refuse foreign databases and files from a newer pnpy."""
         blank = app_id == 0 and version == 0 and objects == 0  # a new or empty file
-        if app_id != schema.APPLICATION_ID and not blank:
+        if app_id != APPLICATION_ID and not blank:
             raise StoreError(f"{self._path}: an SQLite database, but not a pnpy episode store")
-        if version > schema.CURRENT_VERSION:
+        if version > CURRENT_VERSION:
             raise StoreError(
                 f"{self._path}: schema version {version} is newer than this pnpy knows "
-                f"({schema.CURRENT_VERSION}); upgrade pnpy to open it"
+                f"({CURRENT_VERSION}); upgrade pnpy to open it"
             )
 
     def _check_readable(self) -> None:
         """A read-only store must already be at the current schema (it cannot migrate)."""
         app_id, version, objects = self._header()
         self._check_header(app_id, version, objects)
-        if version < schema.CURRENT_VERSION:
+        if version < CURRENT_VERSION:
             what = "is empty" if version == 0 else f"has schema version {version}"
             raise StoreError(
-                f"{self._path}: {what}, this pnpy needs {schema.CURRENT_VERSION}; "
+                f"{self._path}: {what}, this pnpy needs {CURRENT_VERSION}; "
                 "open it once without read_only to create or migrate it"
             )
         self._live().execute("PRAGMA query_only = ON")
@@ -340,8 +149,8 @@ class EpisodeStore:
             # Re-read inside the write lock: another writer may have migrated meanwhile.
             app_id, version, objects = self._header()
             self._check_header(app_id, version, objects)
-            if version < schema.CURRENT_VERSION:
-                schema.migrate(conn, version)
+            if version < CURRENT_VERSION:
+                migrate(conn, version)
 
     # -- plumbing
 
@@ -390,7 +199,7 @@ class EpisodeStore:
 
     def _close_quietly(self) -> None:
         """Close the connection after a failed open, ignoring errors."""
-        _LIVE_TOKENS.discard(self._writer["token"])
+        LIVE_TOKENS.discard(self._writer["token"])
         if self._conn is not None:
             try:
                 self._conn.close()
@@ -428,7 +237,7 @@ class EpisodeStore:
         with self._lock:
             if self._conn is None:
                 return
-            _LIVE_TOKENS.discard(self._writer["token"])
+            LIVE_TOKENS.discard(self._writer["token"])
             conn, self._conn = self._conn, None
             try:
                 conn.close()
@@ -457,11 +266,11 @@ class EpisodeStore:
         self, plan: str, policy: str, started_at: float, meta: Mapping[str, Any] | None = None
     ) -> int:
         """Start an episode and return its id (committed at once)."""
-        plan, policy = _name("plan", plan), _name("policy", policy)
-        started = _number("started_at", started_at)
+        plan, policy = name_arg("plan", plan), name_arg("policy", policy)
+        started = number_arg("started_at", started_at)
         if meta is not None and not isinstance(meta, Mapping):
             raise TypeError(f"meta must be a mapping, not {type(meta).__name__}")
-        meta_json = _json("meta", dict(meta or {}))
+        meta_json = json_arg("meta", dict(meta or {}))
         with self._transaction() as conn:
             cur = conn.execute(
                 "INSERT INTO episodes (plan, policy, started_at, meta, writer) VALUES (?, ?, ?, ?, ?)",
@@ -481,16 +290,16 @@ class EpisodeStore:
         t: float,
     ) -> None:
         """Record the transition taken at step ``h`` (committed and fsynced at once)."""
-        episode_id, h = _count("episode_id", episode_id), _count("h", h)
+        episode_id, h = count_arg("episode_id", episode_id), count_arg("h", h)
         row = (
             episode_id,
             h,
-            _text("state", state),
-            _text("action", action),
-            _text("next_state", next_state),
-            _number("reward", reward),
-            _name("policy", policy),
-            _number("t", t),
+            text_arg("state", state),
+            text_arg("action", action),
+            text_arg("next_state", next_state),
+            number_arg("reward", reward),
+            name_arg("policy", policy),
+            number_arg("t", t),
         )
         with self._transaction() as conn:
             self._require_open(conn, episode_id)
@@ -516,10 +325,10 @@ class EpisodeStore:
         level: str | None,
     ) -> int:
         """Record the engagement measured during one action; returns its ``seq`` in the episode."""
-        episode_id = _count("episode_id", episode_id)
-        action, place = _text("action", action), _text("place", place)
-        started, ended = _number("started_at", started_at), _number("ended_at", ended_at)
-        count = _count("count", count)
+        episode_id = count_arg("episode_id", episode_id)
+        action, place = text_arg("action", action), text_arg("place", place)
+        started, ended = number_arg("started_at", started_at), number_arg("ended_at", ended_at)
+        count = count_arg("count", count)
         if count == 0:
             if mean is not None or level is not None:
                 raise ValueError("mean and level must be None when count is 0 (no samples)")
@@ -527,9 +336,9 @@ class EpisodeStore:
         else:
             if mean is None:
                 raise ValueError(f"mean is required when count is {count}")
-            mean_value = _number("mean", mean)
-        if level is not None and level not in schema.LEVELS:
-            raise ValueError(f"level must be one of {schema.LEVELS} or None, got {level!r}")
+            mean_value = number_arg("mean", mean)
+        if level is not None and level not in LEVELS:
+            raise ValueError(f"level must be one of {LEVELS} or None, got {level!r}")
         with self._transaction() as conn:
             self._require_open(conn, episode_id)
             seq = conn.execute(
@@ -546,9 +355,9 @@ class EpisodeStore:
 
     def end_episode(self, episode_id: int, outcome: str, ended_at: float) -> None:
         """Close an episode with its outcome (e.g. 'goal', 'stopped'); it must still be open."""
-        episode_id = _count("episode_id", episode_id)
-        outcome = _name("outcome", outcome)
-        ended = _number("ended_at", ended_at)
+        episode_id = count_arg("episode_id", episode_id)
+        outcome = name_arg("outcome", outcome)
+        ended = number_arg("ended_at", ended_at)
         with self._transaction() as conn:
             self._require_open(conn, episode_id)
             conn.execute(
@@ -569,7 +378,7 @@ class EpisodeStore:
                 for episode_id, writer in conn.execute(
                     "SELECT id, writer FROM episodes WHERE outcome IS NULL ORDER BY id"
                 ).fetchall()
-                if not _writer_alive(writer)
+                if not writer_alive(writer)
             ]
             for episode_id in stale:
                 conn.execute(
@@ -587,8 +396,8 @@ class EpisodeStore:
 
     def set_setting(self, key: str, value: Any) -> None:
         """Store a JSON value under ``key`` (e.g. the model's sigma or H), replacing any."""
-        key = _name("key", key)
-        encoded = _json(f"setting {key!r}", value)
+        key = name_arg("key", key)
+        encoded = json_arg(f"setting {key!r}", value)
         with self._transaction() as conn:
             conn.execute(
                 "INSERT OR REPLACE INTO settings (key, value) VALUES (?, ?)",
@@ -597,7 +406,7 @@ class EpisodeStore:
 
     def get_setting(self, key: str, default: Any = None) -> Any:
         """The value stored under ``key``, or ``default`` when there is none."""
-        rows = self._query("SELECT value FROM settings WHERE key = ?", (_text("key", key),))
+        rows = self._query("SELECT value FROM settings WHERE key = ?", (text_arg("key", key),))
         return json.loads(rows[0][0]) if rows else default
 
     def settings(self) -> dict[str, Any]:
@@ -639,7 +448,7 @@ class EpisodeStore:
         """One episode by id (StoreError if there is none)."""
         rows = self._query(
             "SELECT id, plan, policy, started_at, ended_at, outcome, meta FROM episodes WHERE id = ?",
-            (_count("episode_id", episode_id),),
+            (count_arg("episode_id", episode_id),),
         )
         if not rows:
             raise StoreError(f"{self._path}: no episode {episode_id}")
@@ -715,70 +524,22 @@ class EpisodeStore:
 
     # -- export and maintenance
 
+    def check(self) -> list[str]:
+        """SQLite's quick integrity check: an empty list when the file is sound."""
+        problems = [row[0] for row in self._query("PRAGMA quick_check")]
+        return [] if problems == ["ok"] else problems
+
     def export_csv(self, out_dir: str | os.PathLike[str]) -> list[Path]:
         """Write one CSV per table (header row; NULL as empty) and return their paths.
 
         All tables come from one read snapshot, so they agree even while a
         writer appends. Each file is written aside and renamed into place.
         """
-        out = Path(out_dir)
-        try:
-            out.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            raise StoreError(f"{out}: cannot create export folder: {exc}") from exc
-        written: list[Path] = []
-        with self._lock:
-            conn = self._live()
-            try:
-                conn.execute("BEGIN")  # deferred: a read snapshot, takes no write lock
-                for table, columns in schema.TABLE_COLUMNS.items():
-                    written.append(self._export_table(conn, out, table, columns))
-            except sqlite3.Error as exc:
-                raise StoreError(f"{self._path}: export failed: {exc}") from exc
-            finally:
-                if conn.in_transaction:
-                    conn.execute("COMMIT")
-        return written
-
-    def _export_table(
-        self, conn: sqlite3.Connection, out: Path, table: str, columns: tuple[str, ...]
-    ) -> Path:
-        """Stream one table into ``out/<table>.csv``."""
-        target = out / f"{table}.csv"
-        partial = out / f".{table}.csv.partial"
-        order = schema.TABLE_ORDER[table]
-        cursor = conn.execute(f"SELECT {', '.join(columns)} FROM {table} ORDER BY {order}")
-        try:
-            with partial.open("w", newline="", encoding="utf-8") as fh:
-                writer = csv.writer(fh)
-                writer.writerow(columns)
-                while batch := cursor.fetchmany(_BATCH):
-                    writer.writerows(batch)
-            partial.replace(target)
-        except OSError as exc:
-            partial.unlink(missing_ok=True)
-            raise StoreError(f"{target}: cannot write export: {exc}") from exc
-        return target
-
-    def check(self) -> list[str]:
-        """SQLite's quick integrity check: an empty list when the file is sound."""
-        problems = [row[0] for row in self._query("PRAGMA quick_check")]
-        return [] if problems == ["ok"] else problems
+        return export_tables(self._path, self._live, self._lock, out_dir, _BATCH)
 
     def backup(self, dest: str | os.PathLike[str]) -> Path:
         """Copy the store to ``dest`` consistently, even while it is being written.
 
         Copying the .db file by hand can miss commits still in its -wal file.
         """
-        target = Path(dest)
-        with self._lock:
-            conn = self._live()
-            try:
-                copy = sqlite3.connect(target)
-                try:
-                    conn.backup(copy)
-                finally:
-                    copy.close()
-            except sqlite3.Error as exc:
-                raise StoreError(f"{self._path}: backup to {target} failed: {exc}") from exc
-        return target
+        return backup_file(self._path, self._live, self._lock, dest)
