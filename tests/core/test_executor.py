@@ -1,0 +1,255 @@
+"""The executor's step semantics (SEMANTICS.md §4–6) on pnpy's own fixtures."""
+
+from __future__ import annotations
+
+import pytest
+
+from tests.helpers import FIXTURES
+from pnpy.tools.dryrun import dry_run
+from pnpy.core.executable import ScriptedExecutable, scripted_factory
+from pnpy.core.executor import ActionEvent, Choice, Executor, PlanEnded, TransitionFired
+from pnpy.formats.loader import load_plan
+
+PNML = FIXTURES / "pnml"
+
+
+class Recorder:
+    def __init__(self) -> None:
+        self.events: list[object] = []
+
+    def on_event(self, event: object) -> None:
+        self.events.append(event)
+
+    def actions(self) -> list[tuple[int, str, str]]:
+        return [(e.step, e.kind, e.action) for e in self.events if isinstance(e, ActionEvent)]
+
+
+def test_action_of_n_steps_ends_in_step_k_plus_n() -> None:
+    plan = load_plan(PNML / "sequence.pnml")
+    rec = dry_run(plan, 20, {"greet": 3, "goto_door": 1})
+    assert rec.events == [(1, "start", "greet"), (4, "end", "greet"), (5, "start", "goto_door"), (6, "end", "goto_door")]
+    assert (rec.result, rec.last_step) == ("goal", 6)
+
+
+def test_sensing_branches_on_the_condition() -> None:
+    plan = load_plan(PNML / "sensing.pnml")
+    opened = dry_run(plan, 10, conditions={"door_open": [(2, 2)]})
+    assert opened.events[:3] == [(1, "start", "look"), (2, "end", "look"), (2, "start", "enter")]
+    assert opened.result == "goal"
+    locked = dry_run(plan, 10, conditions={"locked": [(1, 99)]})
+    assert locked.events == [(1, "start", "look"), (2, "end", "look")]
+    assert (locked.result, locked.outcome) == ("fail", "fail")
+
+
+def test_parallel_branches_never_share_an_instance() -> None:
+    plan = load_plan(PNML / "forkjoin.pnml")
+    made: list[ScriptedExecutable] = []
+
+    def factory(name: str, place: int) -> ScriptedExecutable:
+        made.append(ScriptedExecutable(name, 2))
+        return made[-1]
+
+    ex = Executor(plan, factory)
+    ex.step()
+    assert [m.name for m in made] == ["wave", "wave", "say"]
+    assert len({id(m) for m in made}) == 3
+    assert set(ex.running) == {plan.net.place("l"), plan.net.place("r"), plan.net.place("s")}
+    assert ex.run(10) == "goal"
+
+
+def test_interrupt_then_resume_continues_the_same_instance() -> None:
+    plan = load_plan(PNML / "interrupt.pnml")
+    rec = dry_run(plan, 20, {"move": 4, "wait": 2}, {"obstacle": [(3, 3)]})
+    assert rec.events == [
+        (1, "start", "move"),
+        (3, "interrupt", "move"),
+        (3, "start", "wait"),
+        (5, "end", "wait"),
+        (5, "resume", "move"),
+        (7, "end", "move"),  # 2 steps before the interrupt + 2 after the resume
+    ]
+
+
+def test_subplan_steps_inside_its_parent() -> None:
+    plan = load_plan(PNML / "parent.pnml")
+    obs = Recorder()
+    ex = Executor(plan, scripted_factory({}), observers=[obs])
+    assert ex.run(20) == "goal"
+    assert obs.actions() == [(1, "start", "child"), (2, "start", "beep"), (4, "end", "beep"), (4, "end", "child")]
+    ends = [e for e in obs.events if isinstance(e, PlanEnded)]
+    assert [(e.plan, e.step) for e in ends] == [("parent/child", 4), ("parent", 4)]
+
+
+def test_choice_policy_decides_conflicts() -> None:
+    plan = load_plan(PNML / "interrupt.pnml")
+    seen: list[Choice] = []
+
+    class PreferLast:
+        name = "last"
+
+        def choose(self, choice: Choice) -> int:
+            seen.append(choice)
+            return choice.candidates[-1]
+
+    # obstacle holds while `move` is finished: end (t3) and interrupt (t1) compete for move.exec.
+    class Always:
+        def value(self, atom: str) -> bool:
+            return True
+
+    obs = Recorder()
+    ex = Executor(plan, scripted_factory({"move": 1}), Always(), policy=PreferLast(), observers=[obs])
+    ex.step()
+    ex.step()
+    net = plan.net
+    assert seen and seen[0].candidates == (net.transition("t1"), net.transition("t3"))
+    fired = [e for e in obs.events if isinstance(e, TransitionFired) and e.step == 2]
+    assert fired[0].transition == net.transition("t3") and fired[0].chosen_by == "last"
+    # With the default policy, document order wins: the interrupt (t1).
+    rec = dry_run(plan, 2, {"move": 1}, {"obstacle": [(1, 9)]})
+    assert rec.events[-2:] == [(2, "interrupt", "move"), (2, "start", "wait")]
+
+
+def test_a_policy_that_picks_outside_the_candidates_is_an_error() -> None:
+    plan = load_plan(PNML / "interrupt.pnml")
+
+    class Bad:
+        name = "bad"
+
+        def choose(self, choice: Choice) -> int:
+            return 999
+
+    ex = Executor(plan, scripted_factory({"move": 1}), type("C", (), {"value": lambda self, a: True})(), policy=Bad())
+    ex.step()
+    with pytest.raises(ValueError, match="not a candidate"):
+        ex.step()
+
+
+def test_an_action_that_raises_does_not_crash_the_executor() -> None:
+    plan = load_plan(PNML / "sequence.pnml")
+
+    class Exploding(ScriptedExecutable):
+        def step(self) -> None:
+            raise RuntimeError("motor on fire")
+
+    obs = Recorder()
+    ex = Executor(plan, lambda n, p: Exploding(n, 2), observers=[obs])
+    ex.run(5)
+    errors = [e for e in obs.events if isinstance(e, ActionEvent) and e.kind == "error"]
+    assert errors and "motor on fire" in errors[0].reason
+
+
+def test_strict_goal_needs_every_goal_place_exact() -> None:
+    plan = load_plan(PNML / "forkjoin.pnml")
+    assert dry_run(plan, 10).result == "goal"
+    assert dry_run(plan, 10, strict=True).result == "goal"  # one goal place with exactly 1 token
+
+
+def test_stop_interrupts_running_actions() -> None:
+    plan = load_plan(PNML / "sequence.pnml")
+    obs = Recorder()
+    ex = Executor(plan, scripted_factory({"greet": 10}), observers=[obs])
+    ex.step()
+    ex.stop("stopped")
+    assert (ex.status, ex.outcome) == ("fail", "stopped")
+    assert obs.actions()[-1] == (1, "interrupt", "greet")
+    assert not ex.running
+
+
+def test_an_action_whose_token_is_taken_without_a_call_is_released() -> None:
+    from pnpy.core.diagnostics import Location
+    from pnpy.core.plan import PlanBuilder
+
+    loc = Location("t.pnml")
+    b = PlanBuilder("rel", "t.pnml")
+    b.add_place("p0", "init", 1, loc)
+    b.add_place("w", "timer.exec", 0, loc)
+    b.add_place("g", "goal", 0, loc)
+    b.add_transition("t0", "timer.start", loc)
+    b.add_transition("t1", "[stop]", loc)  # takes the timer's token, calls nothing on it
+    for s_, d in (("p0", "t0"), ("t0", "w"), ("w", "t1"), ("t1", "g")):
+        b.add_arc(s_, d, 1, loc)
+    plan = b.build()
+    made: list[ScriptedExecutable] = []
+
+    def factory(name: str, place: int) -> ScriptedExecutable:
+        made.append(ScriptedExecutable(name, 99))
+        return made[-1]
+
+    obs = Recorder()
+    ex = Executor(plan, factory, type("C", (), {"value": lambda self, a: a == "stop"})(), observers=[obs])
+    assert ex.run(5) == "goal"
+    assert obs.actions() == [(1, "start", "timer"), (2, "release", "timer")]
+    assert made[0]._done  # it was told to stop (interrupt)
+    assert not ex.running
+
+
+def test_an_executable_that_cannot_be_made_has_failed() -> None:
+    from pnpy.core.diagnostics import Location
+    from pnpy.core.plan import PlanBuilder
+
+    loc = Location("t.pnml")
+    b = PlanBuilder("mk", "t.pnml")
+    b.add_place("p0", "init", 1, loc)
+    b.add_place("a", "arm.exec", 0, loc)
+    b.add_place("f", "fail", 0, loc)
+    b.add_transition("t0", "arm.start", loc)
+    b.add_transition("t1", "arm.fail", loc)  # default guard arm.failed
+    for s_, d in (("p0", "t0"), ("t0", "a"), ("a", "t1"), ("t1", "f")):
+        b.add_arc(s_, d, 1, loc)
+    plan = b.build()
+
+    def factory(name: str, place: int):
+        raise RuntimeError("no arm driver")
+
+    obs = Recorder()
+    ex = Executor(plan, factory, observers=[obs])
+    assert ex.run(5) == "fail"
+    kinds = [(e.kind, e.action) for e in obs.events if isinstance(e, ActionEvent)]
+    assert ("error", "arm") in kinds and ("fail", "arm") in kinds
+
+
+class _RaisesOnInterrupt:
+    """An executable whose interrupt() raises (a driver that cannot stop cleanly)."""
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+        self.finished = False
+        self.failed = False
+
+    def start(self) -> None: ...
+
+    def step(self) -> None: ...
+
+    def end(self) -> None: ...
+
+    def resume(self) -> None: ...
+
+    def fail(self) -> None: ...
+
+    def interrupt(self) -> None:
+        raise RuntimeError("motor controller does not answer")
+
+
+def test_an_exception_while_stopping_is_an_error_event_and_a_log_line(caplog) -> None:
+    """`Executor._call` never swallows an error, also when the plan is being stopped."""
+    import logging
+
+    from pnpy.core.executor import ActionEvent, Executor
+    from pnpy.formats.yamlplan import read_yaml_plan
+
+    plan = read_yaml_plan(b"plan: p\nsteps: [move, goal]\n", "p.yaml")
+    events: list[object] = []
+
+    class Sink:
+        def on_event(self, event: object) -> None:
+            events.append(event)
+
+    ex = Executor(plan, lambda name, place: _RaisesOnInterrupt(name), observers=[Sink()])
+    ex.step()
+    assert ex.running
+    with caplog.at_level(logging.WARNING, logger="pnpy.executor"):
+        ex.stop()
+    errors = [e for e in events if isinstance(e, ActionEvent) and e.kind == "error"]
+    assert len(errors) == 1 and errors[0].action == "move" and "motor controller" in (errors[0].reason or "")
+    assert any("motor controller does not answer" in r.getMessage() for r in caplog.records)
+    assert ex.status == "fail" and ex.outcome == "stopped"

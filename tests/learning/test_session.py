@@ -1,0 +1,128 @@
+"""The learning session on the museum tours: policies pick inside C_s, steps are recorded."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from tests.helpers import ROOT
+from pnpy.core.executable import scripted_factory
+from pnpy.core.executor import Choice, Executor
+from pnpy.learning.mdp import load_deployment
+from pnpy.learning.session import LearningSession, state_from_key
+from pnpy.learning.store import EpisodeStore
+
+MUSEUM = ROOT / "plans" / "museum" / "tour.yaml"
+
+
+@pytest.fixture(scope="module")
+def deployment():
+    return load_deployment([str(MUSEUM)])
+
+
+class Conditions:
+    def __init__(self, true: set[str] | None = None) -> None:
+        self.true = true or set()
+
+    def value(self, atom: str) -> bool:
+        return atom in self.true
+
+
+def run_episode(session: LearningSession, plan_name: str, conditions=None, max_steps: int = 400):
+    plan = session.deployment.plans[plan_name]
+    ex = Executor(plan, scripted_factory({}, 1), conditions or Conditions())
+    session.begin_episode(ex)
+    ex.run(max_steps)
+    return ex, session.end_episode()
+
+
+def test_static_policy_is_the_fixed_tour(deployment) -> None:
+    session = LearningSession(deployment, policy="static")
+    ex, steps = run_episode(session, "tools")
+    assert ex.status == "goal" and ex.outcome == "ended"
+    actions = [s.action for s in steps]
+    expected = ["describeTour"]
+    for k in range(1, 6):
+        expected += [f"gotoExhibit_{k}", "describeExhibit"]
+    assert actions == expected + ["endTour"]
+    assert [s.h for s in steps] == list(range(len(steps)))
+    assert steps[-1].next_state.terminal == "ended"
+    assert all(s.next_state.terminal == "none" for s in steps[:-1])
+    assert steps[0].state.previous == "doNothing"  # the plan's declared initial action
+
+
+def test_static_policy_describes_more_when_asked(deployment) -> None:
+    session = LearningSession(deployment, policy="static")
+    _, steps = run_episode(session, "art", Conditions({"visitorAsked"}))
+    actions = [s.action for s in steps]
+    assert actions[:4] == ["describeTour", "gotoExhibit_1", "describeExhibit", "describeMoreExhibit"]
+
+
+@pytest.mark.parametrize("policy", ["ucbvi", "random", "greedy"])
+def test_learning_policies_choose_inside_c_s(deployment, policy: str) -> None:
+    session = LearningSession(deployment, policy=policy, seed=3, optimistic_init=True)
+    seen_allowed: list[tuple[list[int], int]] = []
+    original = session.pick
+
+    def spy(h, s, allowed):
+        a = original(h, s, allowed)
+        seen_allowed.append((list(allowed), a))
+        return a
+
+    session.pick = spy  # type: ignore[method-assign]
+    for i in range(30):
+        ex, steps = run_episode(session, ["death", "tools", "religion", "art"][i % 4])
+        assert ex.status == "goal"
+        visited = [s.action for s in steps if s.action.startswith("gotoExhibit")]
+        assert len(visited) == len(set(visited))  # each exhibit at most once
+    assert seen_allowed and all(a in allowed for allowed, a in seen_allowed)
+    assert any(len(allowed) > 1 for allowed, _ in seen_allowed)
+
+
+def test_ucbvi_explores_beyond_the_static_order(deployment) -> None:
+    session = LearningSession(deployment, policy="ucbvi", seed=0, optimistic_init=True)
+    orders = set()
+    for _ in range(20):
+        _, steps = run_episode(session, "death")
+        orders.add(tuple(s.action for s in steps))
+    assert len(orders) > 5
+    assert session.agent.n_visited_pairs > 40
+
+
+def test_policy_switch_is_recorded_per_step(deployment) -> None:
+    session = LearningSession(deployment, policy="static")
+    plan = deployment.plans["religion"]
+    ex = Executor(plan, scripted_factory({}, 1), Conditions())
+    session.begin_episode(ex)
+    for _ in range(8):
+        ex.step()
+    session.policy_name = "random"
+    ex.run(400)
+    steps = session.end_episode()
+    policies = [s.policy for s in steps]
+    assert policies[0] == "static" and policies[-1] == "random"
+
+
+def test_store_records_steps_and_warm_start_rebuilds_the_model(deployment, tmp_path: Path) -> None:
+    store = EpisodeStore(tmp_path / "tours.db")
+    live = LearningSession(deployment, policy="ucbvi", seed=1, store=store, optimistic_init=True)
+    for i in range(12):
+        run_episode(live, ["art", "tools"][i % 2])
+    assert store.count_episodes() == 12
+    rows = list(store.steps())
+    assert rows and state_from_key(rows[0].state).plan in {"art", "tools"}
+    assert {e.outcome for e in store.episodes()} == {"ended"}
+    rebuilt = LearningSession(deployment, policy="ucbvi", seed=1, optimistic_init=True)
+    n = rebuilt.warm_start_from_store(store)
+    assert n == sum(1 for r in rows if r.h < deployment.horizon)  # steps past the horizon are not learned from
+    assert rebuilt.agent.n_visited_pairs == live.agent.n_visited_pairs
+    for row in rows[:40]:
+        s = deployment.encode(state_from_key(row.state))
+        assert rebuilt.agent.q_values(row.h, s) == pytest.approx(live.agent.q_values(row.h, s))
+    store.close()
+
+
+def test_unknown_policy_is_refused(deployment) -> None:
+    with pytest.raises(ValueError, match="unknown policy"):
+        LearningSession(deployment, policy="clever")
