@@ -30,14 +30,14 @@ from typing import Any, Callable
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from pnpy.runtime.actions import Action, Bindings  # noqa: E402
 from pnpy.core.clock import VirtualClock  # noqa: E402
 from pnpy.core.diagnostics import Location  # noqa: E402
-from pnpy.engagement.base import EngagementSample, ScriptedSource  # noqa: E402
 from pnpy.core.executable import scripted_factory  # noqa: E402
 from pnpy.core.executor import Executor  # noqa: E402
-from pnpy.runtime.monitors import EngagementMonitor, JsonlLog  # noqa: E402
 from pnpy.core.plan import Plan, PlanBuilder  # noqa: E402
+from pnpy.engagement.base import EngagementSample, ScriptedSource  # noqa: E402
+from pnpy.runtime.actions import Action, Bindings  # noqa: E402
+from pnpy.runtime.monitors import EngagementMonitor, JsonlLog  # noqa: E402
 from pnpy.runtime.runner import Runner  # noqa: E402
 
 N_ACTIONS = 100

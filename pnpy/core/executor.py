@@ -26,8 +26,8 @@ from typing import Callable, Iterable, Protocol
 
 from pnpy.core.choice_defaults import PlanDefaults
 from pnpy.core.executable import Executable, ExecutableFactory
-from pnpy.petri.net import TokenGame
 from pnpy.core.plan import Plan, PlanTransition
+from pnpy.petri.net import TokenGame
 
 log = logging.getLogger("pnpy.executor")
 

@@ -13,6 +13,7 @@ from __future__ import annotations
 import re
 
 from pnpy.core.diagnostics import Location, PlanError
+from pnpy.core.guards import TRUE, Guard, GuardSyntaxError, parse_guard
 from pnpy.exec_rules.model import (
     ENDING_WORDS,
     ActionPattern,
@@ -23,7 +24,6 @@ from pnpy.exec_rules.model import (
     parse_ending_word,
     parse_recovery_action,
 )
-from pnpy.core.guards import TRUE, Guard, GuardSyntaxError, parse_guard
 
 _STARRED = re.compile(r"\*([^\s*]*)\*")
 _RECOVERY_ITEM = re.compile(r"(?:fail_plan|goal)\s*(?::\s*[^\s;()]+|\(\s*[^\s;()]+\s*\))|[^;\s]+")

@@ -21,12 +21,12 @@ import weakref
 from dataclasses import dataclass
 
 from pnpy.core.diagnostics import Location, PlanError
-from pnpy.exec_rules.model import Rule
-from pnpy.exec_rules.netparts import BuilderSink, add_action, add_timed_action
-from pnpy.exec_rules.sites import NetView, Site, find_site, find_sites
 from pnpy.core.guards import TRUE, Guard, GuardSyntaxError, all_of, parse_guard
 from pnpy.core.labels import parse_place_label, split_label
 from pnpy.core.plan import Plan, PlanBuilder
+from pnpy.exec_rules.model import Rule
+from pnpy.exec_rules.netparts import BuilderSink, add_action, add_timed_action
+from pnpy.exec_rules.sites import NetView, Site, find_site, find_sites
 
 MAX_RULE_DEPTH = 8
 """How deep recovery actions marked `*` (rules apply to them too) may nest."""

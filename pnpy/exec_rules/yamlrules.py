@@ -24,6 +24,7 @@ from dataclasses import replace
 import yaml
 
 from pnpy.core.diagnostics import Location, PlanError
+from pnpy.core.guards import TRUE, Guard
 from pnpy.exec_rules.er_format import parse_condition, parse_recovery
 from pnpy.exec_rules.model import (
     ENDING_WORDS,
@@ -36,7 +37,6 @@ from pnpy.exec_rules.model import (
     parse_ending_word,
     parse_recovery_action,
 )
-from pnpy.core.guards import TRUE, Guard
 
 KIND_KEYS = {"during": "during", "before": "before", "after": "after", "on_failure": "failure"}
 RULE_KEYS = (*KIND_KEYS, "if", "require", "ensure", "on", "do", "name")

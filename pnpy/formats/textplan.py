@@ -13,13 +13,13 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from pnpy.core.diagnostics import Location, PlanError
+from pnpy.core.plan import Plan, PlanBuilder
 from pnpy.exec_rules.files import decode_text, parse_rules_file, sidecar_rule_files
 from pnpy.exec_rules.model import Rule
 from pnpy.exec_rules.netparts import add_action, add_timed_action
-from pnpy.formats.textsyntax import Action, Cond, Goto, InlineRule, Label, Node, Par, Seq, parse_text_plan
 from pnpy.exec_rules.weave import weave, weave_at
-from pnpy.core.plan import Plan, PlanBuilder
 from pnpy.formats.pnml import plan_name_from_path
+from pnpy.formats.textsyntax import Action, Cond, Goto, InlineRule, Label, Node, Par, Seq, parse_text_plan
 
 
 @dataclass

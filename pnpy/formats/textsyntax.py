@@ -19,9 +19,9 @@ import re
 from dataclasses import dataclass
 
 from pnpy.core.diagnostics import Location, PlanError
+from pnpy.core.guards import Guard, GuardSyntaxError, parse_guard
 from pnpy.exec_rules.er_format import parse_inline_rule
 from pnpy.exec_rules.model import NAME_RE, Rule, RuleSyntaxError
-from pnpy.core.guards import Guard, GuardSyntaxError, parse_guard
 
 # -- syntax tree ----------------------------------------------------------------------------
 

@@ -10,8 +10,8 @@ from __future__ import annotations
 
 from typing import ClassVar
 
-from pnpy.runtime.actions import Action, Param
 from pnpy.museum.world import Happening, MuseumWorld
+from pnpy.runtime.actions import Action, Param
 
 
 class MuseumAction(Action):

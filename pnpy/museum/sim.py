@@ -16,16 +16,16 @@ from typing import Any
 
 from pathlib import Path
 
-from pnpy.runtime.actions.bindings import Bindings, load_bindings
 from pnpy.core.clock import VirtualClock
-from pnpy.runtime.knowledge.kb import KnowledgeBase
 from pnpy.learning.session import LearningSession, MonitorRecords
-from pnpy.runtime.monitors.engagement import EngagementMonitor
-from pnpy.runtime.monitors.recorder import EpisodeRecorder
 from pnpy.museum.actions import use_world
 from pnpy.museum.exhibits import ExhibitMap
 from pnpy.museum.visitor import VisitorModel
 from pnpy.museum.world import MuseumWorld
+from pnpy.runtime.actions.bindings import Bindings, load_bindings
+from pnpy.runtime.knowledge.kb import KnowledgeBase
+from pnpy.runtime.monitors.engagement import EngagementMonitor
+from pnpy.runtime.monitors.recorder import EpisodeRecorder
 from pnpy.runtime.runner import Runner
 
 FLUENTS = ("visitorAsked", "stopPressed", "visitorLeft")

@@ -33,10 +33,10 @@ import threading
 from functools import partial
 from typing import Any, Callable, ClassVar
 
-from pnpy.runtime.actions.api import Action, ActionContext, ActionFailed
-from pnpy.runtime.actions.params import Param
 from pnpy.ros.config import RosActionBinding
 from pnpy.ros.expr import read_path
+from pnpy.runtime.actions.api import Action, ActionContext, ActionFailed
+from pnpy.runtime.actions.params import Param
 
 __all__ = ["Endpoint", "GoalAction", "ServiceCall", "TopicPublish", "action_class"]
 

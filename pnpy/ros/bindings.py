@@ -15,6 +15,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from pnpy.core.diagnostics import Location
+from pnpy.ros.actions import Endpoint, action_class
+from pnpy.ros.config import RosConfig, parse_ros_section
 from pnpy.runtime.actions.bindings import (
     BindingEntry,
     BindingError,
@@ -23,9 +26,6 @@ from pnpy.runtime.actions.bindings import (
     read_bindings_text,
 )
 from pnpy.runtime.actions.located_yaml import Node, YamlLocError, load_located
-from pnpy.core.diagnostics import Location
-from pnpy.ros.actions import Endpoint, action_class
-from pnpy.ros.config import RosConfig, parse_ros_section
 
 __all__ = ["RosBindings", "load_ros_bindings", "parse_ros_bindings"]
 

@@ -18,8 +18,8 @@ from typing import Any, Callable, Iterable
 
 from pnpy.core.choice_defaults import PlanDefaults
 from pnpy.core.executor import Executor, StepStarted
-from pnpy.learning.session import POLICIES, LearningSession, MonitorRecords
 from pnpy.core.plan import Plan
+from pnpy.learning.session import POLICIES, LearningSession, MonitorRecords
 from pnpy.settings import LearnerConfig
 
 __all__ = ["POLICIES", "PlanDefaults", "PolicyControl", "PolicySwitcher"]

@@ -14,9 +14,9 @@ import logging
 from pathlib import Path
 
 from pnpy.core.diagnostics import Location, PlanError, display_path
+from pnpy.core.plan import Plan
 from pnpy.formats.files import PLAN_EXTENSIONS
 from pnpy.formats.loader import load_plans
-from pnpy.core.plan import Plan
 
 __all__ = ["PlanFolder"]
 

@@ -21,16 +21,16 @@ import threading
 from dataclasses import dataclass
 from typing import Any, Callable, Iterable
 
-from pnpy.runtime.actions.adapter import ActionFactory, bind
-from pnpy.runtime.actions.bindings import BindingError
 from pnpy.core.clock import Clock, VirtualClock
 from pnpy.core.diagnostics import PlanError
-from pnpy.runtime.knowledge.kb import KnowledgeBase
-from pnpy.runtime.monitors.engagement import EngagementMonitor
 from pnpy.core.plan import Plan
 from pnpy.ros.bindings import RosBindings
 from pnpy.ros.learning import PolicyControl, PolicySwitcher
 from pnpy.ros.plans import PlanFolder
+from pnpy.runtime.actions.adapter import ActionFactory, bind
+from pnpy.runtime.actions.bindings import BindingError
+from pnpy.runtime.knowledge.kb import KnowledgeBase
+from pnpy.runtime.monitors.engagement import EngagementMonitor
 from pnpy.runtime.runner import Runner, RunResult
 
 __all__ = ["RunOutcome", "Supervisor"]

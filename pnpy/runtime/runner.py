@@ -28,14 +28,14 @@ import threading
 from dataclasses import dataclass
 from typing import Any, Callable, Iterable
 
+from pnpy.core.clock import Clock
+from pnpy.core.executor import GOAL, RUNNING, ChoicePolicy, Executor
+from pnpy.core.plan import Plan
 from pnpy.runtime.actions.adapter import ActionFactory, BoundAction, bind
 from pnpy.runtime.actions.bindings import Bindings
 from pnpy.runtime.actions.registry import Registry
-from pnpy.core.clock import Clock
-from pnpy.core.executor import GOAL, RUNNING, ChoicePolicy, Executor
 from pnpy.runtime.knowledge.kb import KnowledgeBase
 from pnpy.runtime.monitors.hub import Monitors
-from pnpy.core.plan import Plan
 
 __all__ = ["RunResult", "Runner", "run_plan"]
 

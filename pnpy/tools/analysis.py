@@ -13,8 +13,8 @@ from dataclasses import dataclass, field
 
 from pnpy.core.diagnostics import Diagnostic
 from pnpy.core.guards import Guard
-from pnpy.petri.reachability import Reachability, explore
 from pnpy.core.plan import Plan
+from pnpy.petri.reachability import Reachability, explore
 
 _TRAP_NAME = re.compile(r"^(goal|fail)\w+|^\w+(goal|fail)$", re.IGNORECASE)
 

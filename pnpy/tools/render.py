@@ -11,8 +11,8 @@ from pathlib import Path
 from typing import Sequence
 
 from pnpy.core.diagnostics import Location, PlanError
-from pnpy.petri.dot import DotError, render, to_dot
 from pnpy.core.plan import Plan
+from pnpy.petri.dot import DotError, render, to_dot
 
 
 def plan_to_dot(plan: Plan, marking: Sequence[int] | None = None) -> str:

@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import pytest
 
-from tests.helpers import FIXTURES
-from pnpy.tools.dryrun import dry_run
 from pnpy.core.executable import ScriptedExecutable, scripted_factory
 from pnpy.core.executor import ActionEvent, Choice, Executor, PlanEnded, TransitionFired
 from pnpy.formats.loader import load_plan
+from pnpy.tools.dryrun import dry_run
+from tests.helpers import FIXTURES
 
 PNML = FIXTURES / "pnml"
 

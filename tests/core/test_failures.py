@@ -8,13 +8,13 @@ from pathlib import Path
 
 import pytest
 
-from tests.helpers import FIXTURES, run_cli
-from pnpy.runtime.actions import Action, Bindings
 from pnpy.core.clock import VirtualClock
-from pnpy.tools.dryrun import dry_run
 from pnpy.core.executor import failure_handled_places
 from pnpy.formats.loader import load_plan
+from pnpy.runtime.actions import Action, Bindings
 from pnpy.runtime.runner import run_plan
+from pnpy.tools.dryrun import dry_run
+from tests.helpers import FIXTURES, run_cli
 
 SEQUENCE = "plan: f\nsteps:\n  - goto\n  - say\n"
 

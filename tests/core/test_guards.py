@@ -16,7 +16,6 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from tests.helpers import SHARED_PNP
 from pnpy.core.guards import (
     ATOM_PATTERN,
     FALSE,
@@ -36,6 +35,7 @@ from pnpy.core.guards import (
     is_atom,
     parse_guard,
 )
+from tests.helpers import SHARED_PNP
 
 
 a, b, c, d = Atom("a"), Atom("b"), Atom("c"), Atom("d")

@@ -5,9 +5,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from tests.helpers import run_cli
-from pnpy.tools.dryrun import dry_run
 from pnpy.formats.pnml import read_pnml
+from pnpy.tools.dryrun import dry_run
+from tests.helpers import run_cli
 
 
 def pnml(places: list[tuple[str, str, int]], transitions: list[tuple[str, str]], arcs: list[tuple[str, str]]) -> str:

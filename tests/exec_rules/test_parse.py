@@ -8,6 +8,7 @@ import pytest
 import yaml
 
 from pnpy.core.diagnostics import PlanError
+from pnpy.core.guards import TRUE, parse_guard
 from pnpy.exec_rules import (
     ActionPattern,
     Ending,
@@ -18,7 +19,6 @@ from pnpy.exec_rules import (
     parse_rules_yaml,
     sidecar_rule_files,
 )
-from pnpy.core.guards import TRUE, parse_guard
 
 # -- the model ------------------------------------------------------------------------------
 

@@ -6,12 +6,12 @@ from __future__ import annotations
 import pytest
 
 from pnpy.core.diagnostics import Location, PlanError
-from pnpy.tools.dryrun import DryRunRecord, WindowConditions, dry_run
-from pnpy.exec_rules import apply_rules, parse_rules_yaml, weave
-from pnpy.formats.textplan import read_text_plan
 from pnpy.core.executable import ScriptedExecutable
 from pnpy.core.executor import Executor
 from pnpy.core.plan import Plan, PlanBuilder
+from pnpy.exec_rules import apply_rules, parse_rules_yaml, weave
+from pnpy.formats.textplan import read_text_plan
+from pnpy.tools.dryrun import DryRunRecord, WindowConditions, dry_run
 
 # go_A 1-3, pre_P 4-6, act_B 7-9, end_C 10-12, goal at 12 (every action takes 2 steps)
 BASE = "go_A; LABEL_mid; pre_P; act_B; end_C"

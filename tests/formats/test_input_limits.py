@@ -12,9 +12,9 @@ from pathlib import Path
 
 import pytest
 
-from tests.helpers import run_cli
 from pnpy.petri.net import PetriNet
 from pnpy.petri.reachability import explore
+from tests.helpers import run_cli
 
 LOCATED = re.compile(r"^.+:\d+:\d+: error: .+$")
 

@@ -7,11 +7,11 @@ from pathlib import Path
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from tests.helpers import FIXTURES
-from pnpy.formats.loader import load_plan
-from pnpy.core.plan import PlanBuilder
 from pnpy.core.diagnostics import Location
+from pnpy.core.plan import PlanBuilder
+from pnpy.formats.loader import load_plan
 from pnpy.formats.pnml import read_pnml, write_pnml
+from tests.helpers import FIXTURES
 
 PNML = FIXTURES / "pnml"
 

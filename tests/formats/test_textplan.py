@@ -9,13 +9,13 @@ from pathlib import Path
 
 import pytest
 
-from tests.helpers import SHARED_PNP
 from pnpy.core.diagnostics import PlanError
-from pnpy.tools.dryrun import dry_run
-from pnpy.exec_rules import apply_rules, parse_rules_file
-from pnpy.formats.textplan import read_text_plan
-from pnpy.formats.loader import load_plan
 from pnpy.core.plan import Plan
+from pnpy.exec_rules import apply_rules, parse_rules_file
+from pnpy.formats.loader import load_plan
+from pnpy.formats.textplan import read_text_plan
+from pnpy.tools.dryrun import dry_run
+from tests.helpers import SHARED_PNP
 
 PNPGEN = SHARED_PNP / "pnpgen"
 

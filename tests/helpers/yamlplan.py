@@ -8,9 +8,9 @@ from pathlib import Path
 import pytest
 
 from pnpy.core.diagnostics import PlanError
-from pnpy.tools.dryrun import dry_run
 from pnpy.core.plan import Plan
 from pnpy.formats.yamlplan import read_yaml_plan, read_yaml_plans
+from pnpy.tools.dryrun import dry_run
 
 Shape = list[tuple[str, tuple[str, ...], tuple[str, ...]]]
 

@@ -25,10 +25,10 @@ from typing import Any, Iterator
 
 import pytest
 
-from tests.helpers import ROOT
 from pnpy.learning.mdp import load_deployment
 from pnpy.learning.session import LearningSession, state_from_key
 from pnpy.learning.store import EpisodeStore, Transition
+from tests.helpers import ROOT
 
 MUSEUM = ROOT / "plans" / "museum" / "tour.yaml"
 

@@ -6,12 +6,12 @@ from pathlib import Path
 
 import pytest
 
-from tests.helpers import ROOT
 from pnpy.core.executable import scripted_factory
 from pnpy.core.executor import Choice, Executor
 from pnpy.learning.mdp import load_deployment
 from pnpy.learning.session import LearningSession, state_from_key
 from pnpy.learning.store import EpisodeStore
+from tests.helpers import ROOT
 
 MUSEUM = ROOT / "plans" / "museum" / "tour.yaml"
 

@@ -6,10 +6,10 @@ from pathlib import Path
 
 import pytest
 
-from tests.helpers import ROOT, run_cli
+from pnpy.formats.loader import load_plan
 from pnpy.learning.mdp import LEVELS, Deployment, MdpState, load_deployment
 from pnpy.learning.session import state_from_key
-from pnpy.formats.loader import load_plan
+from tests.helpers import ROOT, run_cli
 
 MUSEUM = ROOT / "plans" / "museum" / "tour.yaml"
 

@@ -19,7 +19,6 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from tests.helpers import ROOT
 from pnpy.learning.store import episodes as store_module
 from pnpy.learning.store import schema as store_schema
 from pnpy.learning.store import (
@@ -30,6 +29,7 @@ from pnpy.learning.store import (
     StoreError,
     Transition,
 )
+from tests.helpers import ROOT
 
 REPO_ROOT = ROOT
 

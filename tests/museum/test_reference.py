@@ -9,12 +9,12 @@ import time
 
 import pytest
 
-from tests.helpers import run_cli
 from pnpy.museum import reference as ref_mod
 from pnpy.museum.calibration import MORE_RULES, gives_more, simulate_tour
 from pnpy.museum.exhibits import Exhibit, ExhibitMap, Tour
 from pnpy.museum.reference import Policy, Reference, best_fixed, candidates, evaluate, reference_for, wilson
 from pnpy.museum.visitor import DEFAULT_MODEL, DefaultVisitorModel, VisitorResponse
+from tests.helpers import run_cli
 
 #: Exhibits on a line; the static order 1, 2, 3 zigzags (30 m, 2 m, 16 m from the start), the
 #: nearest order 2, 3, 1 walks 30 m in all instead of 72 m.

@@ -16,7 +16,6 @@ from pathlib import Path
 
 import pytest
 
-from tests.helpers import FIXTURES as FIXTURE_ROOT, ROOT
 from pnpy.museum.calibration import SimTour, simulate_many, statistics
 from pnpy.museum.exhibits import ExhibitMap, load_exhibits
 from pnpy.museum.trace import TourTrace
@@ -27,6 +26,7 @@ from pnpy.museum.visitor import (
     check_response,
     load_visitor_model,
 )
+from tests.helpers import FIXTURES as FIXTURE_ROOT, ROOT
 
 FIXTURES = FIXTURE_ROOT / "visitors"
 GALLERY_B = FIXTURES / "gallery_b.data.yaml"

@@ -14,12 +14,9 @@ import pytest
 
 pytest.importorskip("rclpy", reason="the ROS 2 bridge needs rclpy (system ROS 2, or pip install 'pnpy[ros]')")
 
-from tests.helpers import ROOT
-from pnpy.runtime.actions.bindings import BindingError  # noqa: E402
 from pnpy.core.clock import VirtualClock  # noqa: E402
 from pnpy.core.executable import scripted_factory  # noqa: E402
 from pnpy.core.executor import Executor  # noqa: E402
-from pnpy.runtime.knowledge.kb import KnowledgeBase  # noqa: E402
 from pnpy.formats.loader import load_plan  # noqa: E402
 from pnpy.ros.bindings import parse_ros_bindings  # noqa: E402
 from pnpy.ros.conditions import EventTopic, FeedbackBoard, TopicConditions  # noqa: E402
@@ -35,7 +32,10 @@ from pnpy.ros.learning import PolicyControl, PolicySwitcher  # noqa: E402
 from pnpy.ros.plans import PlanFolder  # noqa: E402
 from pnpy.ros.status import StatusSink, active_places_text  # noqa: E402
 from pnpy.ros.supervisor import check_binding  # noqa: E402
+from pnpy.runtime.actions.bindings import BindingError  # noqa: E402
+from pnpy.runtime.knowledge.kb import KnowledgeBase  # noqa: E402
 from pnpy.runtime.runner import Runner  # noqa: E402
+from tests.helpers import ROOT  # noqa: E402
 
 PLANS = ROOT / "tests" / "helpers" / "ros" / "plans"
 REPO = ROOT

@@ -10,16 +10,16 @@ from typing import Any, ClassVar
 import pytest
 from transitions import MachineError
 
-from tests.helpers import FIXTURES as FIXTURE_ROOT
+from pnpy.core.clock import VirtualClock
+from pnpy.core.executor import Executor
+from pnpy.formats.loader import load_plan
 from pnpy.runtime.actions import Action, ActionFailed, Bindings, BoundAction, Param, ThreadedAction, bind
 from pnpy.runtime.actions.adapter import ActionSpec
 from pnpy.runtime.actions.lifecycle import ENDED, FAILED, FINISHED, IDLE, INTERRUPTED, RUNNING, Lifecycle
 from pnpy.runtime.actions.params import Args
-from pnpy.core.clock import VirtualClock
-from pnpy.core.executor import Executor
-from pnpy.formats.loader import load_plan
 from pnpy.runtime.monitors import ActionEnded, ActionStarted
 from pnpy.runtime.runner import run_plan
+from tests.helpers import FIXTURES as FIXTURE_ROOT
 
 FIXTURES = FIXTURE_ROOT / "run"
 

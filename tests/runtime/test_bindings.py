@@ -7,12 +7,12 @@ from pathlib import Path
 
 import pytest
 
-from tests.helpers import FIXTURES as FIXTURE_ROOT, ROOT
+from pnpy.core.diagnostics import Location
+from pnpy.core.plan import PlanBuilder
+from pnpy.formats.loader import load_plan
 from pnpy.runtime.actions import DEFAULT_TIMEOUT, Action, BindingError, Param, Registry, RegistryError, bind, parse_bindings
 from pnpy.runtime.actions.bindings import load_bindings
-from pnpy.core.diagnostics import Location
-from pnpy.formats.loader import load_plan
-from pnpy.core.plan import PlanBuilder
+from tests.helpers import FIXTURES as FIXTURE_ROOT, ROOT
 
 REPO = ROOT
 FIXTURES = FIXTURE_ROOT / "run"

@@ -9,14 +9,14 @@ from typing import Any
 
 import pytest
 
-from tests.helpers import FIXTURES as FIXTURE_ROOT
-from pnpy.runtime.actions import Action, Bindings, bind
 from pnpy.core.clock import VirtualClock
 from pnpy.core.executor import ActionEvent, Executor
 from pnpy.core.guards import parse_guard
-from pnpy.runtime.knowledge import CallableSource, DictSource, KnowledgeBase, PushSource, parse_builtin
 from pnpy.formats.loader import load_plan
+from pnpy.runtime.actions import Action, Bindings, bind
+from pnpy.runtime.knowledge import CallableSource, DictSource, KnowledgeBase, PushSource, parse_builtin
 from pnpy.runtime.runner import run_plan
+from tests.helpers import FIXTURES as FIXTURE_ROOT
 
 FIXTURES = FIXTURE_ROOT / "run"
 

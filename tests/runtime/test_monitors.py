@@ -10,12 +10,11 @@ from typing import Any
 
 import pytest
 
-from tests.helpers import FIXTURES as FIXTURE_ROOT
-from pnpy.runtime.actions import Action, Bindings, load_bindings
 from pnpy.core.clock import VirtualClock
 from pnpy.engagement.base import EngagementSample, ScriptedSource
-from pnpy.learning.store import EpisodeStore
 from pnpy.formats.loader import load_plan
+from pnpy.learning.store import EpisodeStore
+from pnpy.runtime.actions import Action, Bindings, load_bindings
 from pnpy.runtime.monitors import (
     ActionEnded,
     ActionEngagement,
@@ -35,6 +34,7 @@ from pnpy.runtime.monitors import (
     read_jsonl,
 )
 from pnpy.runtime.runner import Runner, run_plan
+from tests.helpers import FIXTURES as FIXTURE_ROOT
 
 FIXTURES = FIXTURE_ROOT / "run"
 TOUR_BINDINGS = FIXTURES / "tour_bindings.yaml"

@@ -11,14 +11,14 @@ from pathlib import Path
 
 import pytest
 
-from tests.helpers import FIXTURES as FIXTURE_ROOT, ROOT
-from pnpy.runtime.actions import Action, Bindings
 from pnpy.cli import main
 from pnpy.core.clock import VirtualClock, WallClock
-from pnpy.learning.store import EpisodeStore
 from pnpy.formats.loader import load_plan
+from pnpy.learning.store import EpisodeStore
+from pnpy.runtime.actions import Action, Bindings
 from pnpy.runtime.monitors import read_jsonl
 from pnpy.runtime.runner import Runner, run_plan
+from tests.helpers import FIXTURES as FIXTURE_ROOT, ROOT
 
 REPO = ROOT
 FIXTURES = FIXTURE_ROOT / "run"

@@ -8,8 +8,8 @@ no condition sequence produces) only for choices made of `once` options alone.
 from __future__ import annotations
 
 from pnpy.core.diagnostics import Diagnostic
-from pnpy.petri.reachability import Reachability, explore
 from pnpy.core.plan import Plan
+from pnpy.petri.reachability import Reachability, explore
 
 MAX_MARKINGS = 50_000
 

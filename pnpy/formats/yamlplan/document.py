@@ -37,10 +37,10 @@ from pnpy.formats.yamlplan.nodes import (
     text,
     text_list,
 )
-from pnpy.formats.yamlplan.step_records import Vocabulary
 from pnpy.formats.yamlplan.raw_net import add_raw
 from pnpy.formats.yamlplan.rulecheck import check_rules
 from pnpy.formats.yamlplan.source import parse_yaml
+from pnpy.formats.yamlplan.step_records import Vocabulary
 from pnpy.formats.yamlplan.syntax import (
     LEARNING_KEYS,
     OUTCOME_KEYS,

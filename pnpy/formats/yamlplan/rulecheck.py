@@ -9,8 +9,8 @@ must be declared; its condition reads atoms `conditions:` must declare; a named 
 from __future__ import annotations
 
 from pnpy.core.diagnostics import Location, PlanError
-from pnpy.exec_rules.model import RecoveryAction, Rule
 from pnpy.core.guards import internal_condition
+from pnpy.exec_rules.model import RecoveryAction, Rule
 from pnpy.formats.yamlplan.nodes import did_you_mean
 from pnpy.formats.yamlplan.step_records import Vocabulary
 from pnpy.formats.yamlplan.syntax import BUILTIN_ACTIONS, EXECUTABLE, MAX_NAME_LENGTH, clip

@@ -20,6 +20,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Mapping
 
+from pnpy.core.clock import Clock, VirtualClock
+from pnpy.core.diagnostics import Location
+from pnpy.core.plan import Plan, PlanPlace, action_name_parts
 from pnpy.runtime.actions.api import Action, ActionContext, ActionFailed
 from pnpy.runtime.actions.bindings import BindingEntry, BindingError, Bindings
 from pnpy.runtime.actions.lifecycle import (
@@ -32,9 +35,6 @@ from pnpy.runtime.actions.lifecycle import (
 )
 from pnpy.runtime.actions.params import Args, ParamError, check_args, param_specs
 from pnpy.runtime.actions.registry import Registry, RegistryError, find_actions_dirs
-from pnpy.core.clock import Clock, VirtualClock
-from pnpy.core.diagnostics import Location
-from pnpy.core.plan import Plan, PlanPlace, action_name_parts
 
 __all__ = ["DEFAULT_TIMEOUT", "ActionFactory", "ActionSpec", "BoundAction", "bind"]
 

@@ -30,8 +30,8 @@ import threading
 from dataclasses import dataclass, field
 from typing import Any, ClassVar, Mapping
 
-from pnpy.runtime.actions.params import Args
 from pnpy.core.clock import Clock, VirtualClock
+from pnpy.runtime.actions.params import Args
 
 __all__ = ["Action", "ActionContext", "ActionFailed", "Outcome", "ThreadedAction", "default_action_name"]
 

@@ -28,8 +28,8 @@ from pathlib import Path
 from types import ModuleType
 from typing import Iterable
 
-from pnpy.runtime.actions.api import Action, ThreadedAction, default_action_name
 from pnpy.core.diagnostics import Location, display_path
+from pnpy.runtime.actions.api import Action, ThreadedAction, default_action_name
 
 __all__ = ["ENTRY_POINT_GROUP", "Registry", "RegistryError", "find_actions_dirs"]
 

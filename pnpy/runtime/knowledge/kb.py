@@ -25,8 +25,8 @@ import math
 import threading
 from typing import Any, Iterable
 
-from pnpy.core.clock import Clock, VirtualClock
 from pnpy.core.builtin_conditions import ActionClock, Builtin, parse_builtin
+from pnpy.core.clock import Clock, VirtualClock
 from pnpy.runtime.knowledge.sources import Source, guard_source
 
 __all__ = ["KnowledgeBase"]

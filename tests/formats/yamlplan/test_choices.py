@@ -5,9 +5,9 @@ from __future__ import annotations
 
 from tests.helpers.yamlplan import plan_of, run, shape
 
-from pnpy.tools.dryrun import WindowConditions
 from pnpy.core.executable import scripted_factory
 from pnpy.core.executor import Choice, Executor
+from pnpy.tools.dryrun import WindowConditions
 
 MORE = """
 conditions: [visitorAsked]

@@ -15,7 +15,6 @@ import pytest
 import yaml
 from tests.helpers.yamlplan import run
 
-from tests.helpers import ROOT
 from pnpy.core.diagnostics import PlanError
 from pnpy.formats.loader import load_plan
 from pnpy.formats.pnml import read_pnml, write_pnml
@@ -30,6 +29,7 @@ from pnpy.formats.yamlplan.syntax import (
     STEP_KEYS,
     TOP_LEVEL_KEYS,
 )
+from tests.helpers import ROOT
 
 EXAMPLES = ROOT / "plans" / "examples"
 SCHEMA = json.loads((ROOT / "docs" / "plan-schema.json").read_text())
