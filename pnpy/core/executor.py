@@ -1,4 +1,4 @@
-"""The executor: PNP's step semantics (docs/semantics.md) over a loaded `Plan`.
+"""The executor: PNP's step semantics (docs/semantics.md §2-§5) over a loaded `Plan`.
 
 One `step()`:
 1. every executable whose action place holds a token is stepped once (a running sub-plan
@@ -14,7 +14,7 @@ has failed and that no transition of the net can take as a failure (no `X.fail` 
 `X.failed` guard on its place) ends the plan as a fail with outcome `failed`, unless the plan
 waits (`unhandled_failure: wait`). When the plan ends, executables still running are stopped:
 interrupted and reported as `interrupt` (strict mode: not reported, as upstream).
-See docs/semantics.md.
+See docs/semantics.md (§2 one step, §2.1 choice points, §3 goal and fail, §4 failed actions, §5 sub-plans).
 """
 
 from __future__ import annotations
@@ -518,7 +518,7 @@ class FailedExecutable:
 
 
 class SubPlanExecutable:
-    """A sub-plan running in its parent's action place (docs/semantics.md, "Sub-plans")."""
+    """A sub-plan running in its parent's action place (docs/semantics.md §5)."""
 
     def __init__(self, parent: Executor, name: str, plan: Plan) -> None:
         self.name = name

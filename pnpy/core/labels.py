@@ -1,4 +1,4 @@
-"""PNP labels: what a place or transition label means (docs/semantics.md, "Plans").
+"""PNP labels: what a place or transition label means (docs/semantics.md §1).
 
 A label is split on blanks, except blanks inside `(...)` or `[...]`. Place labels name action
 places (`X.exec`, `X.ex`, legacy `ex.X`) and goal/fail places (`goal`, `goal(n)`, `fail(n)`).

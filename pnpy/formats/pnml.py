@@ -1,4 +1,4 @@
-"""PNML in the PNP dialect: reading into a `Plan` and writing one back (docs/semantics.md, "PNML").
+"""PNML in the PNP dialect: reading into a `Plan` and writing one back (docs/semantics.md §7).
 
 The reader is order-independent (arcs may come before their endpoints), reports every
 structural mistake with the line it sits on, keeps `graphics` positions, and reads the

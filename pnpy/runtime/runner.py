@@ -15,7 +15,7 @@ virtual one). The loop stops when the plan reaches a goal or fail place, or when
 
 A stop ends the plan as a fail with that outcome (`Executor.stop`). An action failure that the
 plan does not handle ends it too, as a fail with outcome ``failed`` (``RunResult.failure``
-says which action and why; see docs/semantics.md). Actions left paused are
+says which action and why; see docs/semantics.md §4). Actions left paused are
 ended (``on_stop("stopped")``) so they release what they hold. Sinks are not closed here: the
 caller opened them and closes them (``Monitors.close``), after reading what it needs.
 """

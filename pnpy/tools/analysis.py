@@ -131,7 +131,7 @@ def trap_warnings(plan: Plan, vocabulary: set[str] | None = None) -> list[Diagno
                 Diagnostic(
                     "warning",
                     f"{len(targets)} {kind} places: pnpy ends the plan when any of them is marked,"
-                    f" upstream PNP only when all are (see docs/semantics.md)",
+                    f" upstream PNP only when all are (see docs/semantics.md §3)",
                     first.location,
                 )
             )

@@ -1,4 +1,4 @@
-"""Dry runs: a plan executed with scripted actions and scripted conditions (docs/semantics.md, "Dry runs").
+"""Dry runs: a plan executed with scripted actions and scripted conditions (docs/semantics.md §6).
 
 Every executable finishes after a number of steps (2 unless given), or fails after them when
 asked to, every atom is false except inside the step windows given for it. The result is the list of calls made per step
@@ -105,7 +105,7 @@ def dry_run(
 
 
 def write_jsonl(record: DryRunRecord, out: IO[str]) -> None:
-    """One JSON object per call, then the result line (docs/semantics.md, "Dry runs")."""
+    """One JSON object per call, then the result line (docs/semantics.md §6)."""
     for step, kind, action in record.events:
         out.write(json.dumps({"step": step, "event": kind, "action": action}) + "\n")
     last: dict[str, object] = {"step": record.last_step, "result": record.result}

@@ -1,4 +1,4 @@
-"""The executor's step semantics (SEMANTICS.md §4–6) on pnpy's own fixtures."""
+"""The executor's step semantics (docs/semantics.md §2–§5) on pnpy's own fixtures."""
 
 from __future__ import annotations
 

@@ -1,7 +1,7 @@
-"""Every case of the PNP corpus reproduced by `pnpy dry-run --trace jsonl` (SEMANTICS.md §9).
+"""Every case of the PNP corpus reproduced by `pnpy dry-run --trace jsonl` (docs/semantics.md §6).
 
 The four plans where upstream's result comes from its defects are checked against pnpy's
-documented result (docs/semantics.md, "Deliberate differences") instead of the upstream trace.
+documented result (docs/semantics.md §8) instead of the upstream trace.
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ from tests.helpers import SHARED_PNP, run_cli, run_pnpy_process
 
 CASES = json.loads((SHARED_PNP / "traces" / "cases.json").read_text()) if SHARED_PNP.is_dir() else []
 
-# pnpy's own results on the defect plans, derived by hand from docs/semantics.md:
+# pnpy's own results on the defect plans, derived by hand from docs/semantics.md §8:
 # - parallel: one instance per action place, so each `action1` runs its own 2 steps (ends at
 #   step 4, not 3), and the goal place reached with 2 tokens ends the plan (goal >= 1).
 # - f2: the first fail place marked ends the plan as a fail.

@@ -2,7 +2,7 @@
 
 A `choice:` step's entry is the *choice place*; each option gets one *option transition*
 from it with no guard, so the options conflict on that place and the executor asks its
-choice policy (docs/semantics.md, "Choice points"). When an option starts with a transition of its own (an
+choice policy (docs/semantics.md §2.1). When an option starts with a transition of its own (an
 action's start, a fork), that transition *is* the option transition: choosing an option and
 starting its first action happen in one step, as in the paper's Table I.
 

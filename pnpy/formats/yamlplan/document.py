@@ -282,7 +282,7 @@ def _meta(doc: Map, c: Compiler, instance: Instance, v: Vocabulary, place_ids: d
 
 
 def _unhandled_failure(node: yaml.Node) -> str:
-    """`unhandled_failure: fail | wait` (docs/semantics.md, "Failed actions")."""
+    """`unhandled_failure: fail | wait` (docs/semantics.md §4)."""
     word = text(node, "`unhandled_failure:`")
     if word not in UNHANDLED_FAILURE:
         raise fail(f"`unhandled_failure:` is {' or '.join(UNHANDLED_FAILURE)}, not {word!r}", node)

@@ -1,5 +1,5 @@
 """The YAML plan language, construct by construct: the net it compiles to, and how that net
-behaves in a dry run (SEMANTICS.md §4: actions take 2 steps unless told otherwise)."""
+behaves in a dry run (docs/semantics.md §6: actions take 2 steps unless told otherwise)."""
 
 from __future__ import annotations
 
