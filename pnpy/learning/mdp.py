@@ -22,7 +22,7 @@ from dataclasses import dataclass
 from typing import Callable, Iterable, Sequence
 
 from pnpy.learning.space import ActionGraph, action_graph, horizon, option_starts, return_bounds, successor_table
-from pnpy.plan import Plan
+from pnpy.core.plan import Plan
 
 LEVELS = ("LOW", "MEDIUM", "HIGH")
 NO_TERMINAL = "none"
@@ -347,7 +347,7 @@ class Deployment:
 
 def load_deployment(paths: Iterable[str], **kwargs) -> Deployment:
     """A deployment from plan files (a template file may give several plans)."""
-    from pnpy.loader import load_plans
+    from pnpy.formats.loader import load_plans
 
     plans: list[Plan] = []
     for path in paths:

@@ -1,0 +1,564 @@
+"""The executor: PNP's step semantics (docs/semantics.md §2-§5) over a loaded `Plan`.
+
+One `step()`:
+1. every executable whose action place holds a token is stepped once (a running sub-plan
+   performs its own whole step here, so a child fires before its parent);
+2. the token-enabled transitions are computed, then their guards evaluated, each condition
+   at most once per step;
+3. the transitions whose guard holds fire in document order, each re-checked for tokens
+   first; where several compete for the same tokens, the choice policy says which goes first;
+4. firing consumes and produces tokens, then makes the calls (explicit ones in label order,
+   then the implicit ones).
+After the firing phase the goal is tested, then fail, then unhandled failures: an action that
+has failed and that no transition of the net can take as a failure (no `X.fail` call, no
+`X.failed` guard on its place) ends the plan as a fail with outcome `failed`, unless the plan
+waits (`unhandled_failure: wait`). When the plan ends, executables still running are stopped:
+interrupted and reported as `interrupt` (strict mode: not reported, as upstream).
+See docs/semantics.md (§2 one step, §2.1 choice points, §3 goal and fail, §4 failed actions, §5 sub-plans).
+"""
+
+from __future__ import annotations
+
+import logging
+
+from dataclasses import dataclass
+from typing import Callable, Iterable, Protocol
+
+from pnpy.core.choice_defaults import PlanDefaults
+from pnpy.core.executable import Executable, ExecutableFactory
+from pnpy.core.plan import Plan, PlanTransition
+from pnpy.petri.net import TokenGame
+
+log = logging.getLogger("pnpy.executor")
+
+RUNNING, GOAL, FAIL = "running", "goal", "fail"
+FAILED_OUTCOME = "failed"
+"""The outcome of a plan ended by an action failure that nothing in the net handles."""
+UNHANDLED_FAILURE_MODES = ("fail", "wait")
+"""What an unhandled action failure does: end the plan (default), or leave it waiting."""
+
+
+class ConditionSource(Protocol):
+    """Where external atoms get their value: True, False, or None for unknown."""
+
+    def value(self, atom: str) -> bool | None: ...
+
+
+class NoConditions:
+    """Every external atom is false (the dry-run default)."""
+
+    def value(self, atom: str) -> bool | None:
+        return False
+
+
+@dataclass(frozen=True)
+class ActionEvent:
+    """A call made on an executable."""
+
+    step: int
+    kind: str  # start | end | interrupt | resume | fail
+    action: str
+    place: int
+    plan: str
+    subplan: bool = False
+    reason: str | None = None
+
+
+@dataclass(frozen=True)
+class TransitionFired:
+    step: int
+    transition: int
+    plan: str
+    chosen_by: str | None = None
+
+
+@dataclass(frozen=True)
+class StepStarted:
+    step: int
+    plan: str
+
+
+@dataclass(frozen=True)
+class PlanEnded:
+    step: int
+    plan: str
+    result: str
+    outcome: str | None
+    action: str | None = None
+    """For outcome `failed`: the action whose failure nothing handled."""
+    reason: str | None = None
+    """For outcome `failed`: why the action failed, when it says."""
+
+
+class Observer(Protocol):
+    """Anything that watches execution: one method, typed events."""
+
+    def on_event(self, event: object) -> None: ...
+
+
+@dataclass
+class Choice:
+    """A conflict: several guard-true transitions compete for the same tokens."""
+
+    executor: "Executor"
+    step: int
+    candidates: tuple[int, ...]
+
+
+class ChoicePolicy(Protocol):
+    """Decides which of a conflict's candidates fires first. `name` is recorded per step."""
+
+    name: str
+
+    def choose(self, choice: Choice) -> int: ...
+
+
+class DocumentOrder:
+    """The static default: the earliest transition in the document wins (upstream's order)."""
+
+    name = "static"
+
+    def choose(self, choice: Choice) -> int:
+        return choice.candidates[0]
+
+
+class Executor:
+    """Plays one plan's token game with real or scripted executables."""
+
+    def __init__(
+        self,
+        plan: Plan,
+        factory: ExecutableFactory,
+        conditions: ConditionSource | None = None,
+        policy: ChoicePolicy | None = None,
+        strict: bool = False,
+        observers: Iterable[Observer] = (),
+        path: str | None = None,
+        unhandled_failure: str | None = None,
+    ) -> None:
+        self.plan = plan
+        self.factory = factory
+        self.conditions: ConditionSource = conditions or NoConditions()
+        self.policy: ChoicePolicy = policy or PlanDefaults()
+        self.strict = strict
+        self.observers: list[Observer] = list(observers)
+        self.path = path or plan.name
+        self.game = TokenGame(plan.net)
+        self.step_count = 0
+        self.status = RUNNING
+        self.outcome: str | None = None
+        self.running: dict[int, Executable] = {}
+        self.suspended: dict[int, Executable] = {}
+        self._cache: dict[str, bool | None] = {}
+        self._guards = [t.guard.compile() for t in plan.transitions]
+        self._lookups = [self._make_lookup(t) for t in plan.transitions]
+        self._inputs = [frozenset(p for p, _ in plan.net.inputs(t.index)) for t in plan.transitions]
+        self.unhandled_failure = unhandled_failure or plan.meta.get("unhandled_failure") or "fail"
+        if self.unhandled_failure not in UNHANDLED_FAILURE_MODES:
+            raise ValueError(f"unhandled_failure must be one of {UNHANDLED_FAILURE_MODES}, got {self.unhandled_failure!r}")
+        self._fail_handled = failure_handled_places(plan)
+        self._stop_calls = [_stopped_places(t) for t in plan.transitions]
+        self.failure: tuple[str, str | None] | None = None
+        """(action, reason) when the plan ended because of an unhandled action failure."""
+
+    # -- public ---------------------------------------------------------------------------
+
+    @property
+    def marking(self) -> list[int]:
+        return self.game.marking
+
+    def reset(self) -> None:
+        """Back to the initial marking, with nothing running."""
+        self.end_all()
+        self.game.reset()
+        self.step_count = 0
+        self.status = RUNNING
+        self.outcome = None
+        self.failure = None
+
+    def run(self, max_steps: int) -> str:
+        """Step until the plan ends or `max_steps` steps have run; returns the status."""
+        while self.status == RUNNING and self.step_count < max_steps:
+            self.step()
+        return self.status
+
+    def step(self) -> str:
+        """One step of the plan (see the module docstring); returns the status after it."""
+        if self.status != RUNNING:
+            return self.status
+        self.step_count += 1
+        k = self.step_count
+        if self.observers:
+            self._emit(StepStarted(k, self.path))
+        begin = getattr(self.conditions, "begin_step", None)
+        if begin is not None:
+            begin(k)
+        self._cache.clear()
+        self._step_executables()
+        self._fire(self._fireable())
+        self._release_unmarked()
+        self._check_end()
+        if self.status == RUNNING and self.unhandled_failure == "fail":
+            self._check_unhandled_failures()
+        return self.status
+
+    def end_all(self, kind: str = "end", report: str | None = None) -> None:
+        """End (or interrupt) every running executable, e.g. when the plan ends or stops;
+        each is reported as `report` (default: `kind`)."""
+        for place in list(self.running):
+            ex = self.running.pop(place)
+            self._call(ex, kind, place)
+            self._emit_action(report or kind, ex.name, place)
+        self.suspended.clear()
+
+    def stop(self, outcome: str = "stopped") -> None:
+        """Stop from outside: interrupt running actions and end as a fail with `outcome`."""
+        if self.status != RUNNING:
+            return
+        self.end_all("interrupt")
+        self.status = FAIL
+        self.outcome = outcome
+        self._emit(PlanEnded(self.step_count, self.path, FAIL, outcome))
+
+    def active_places(self) -> list[int]:
+        return [i for i, m in enumerate(self.game.marking) if m > 0]
+
+    # -- phases ---------------------------------------------------------------------------
+
+    def _step_executables(self) -> None:
+        marking = self.game.marking
+        for place, ex in list(self.running.items()):
+            if marking[place] > 0:
+                try:
+                    ex.step()
+                except Exception as exc:  # the executor never crashes because of an action
+                    self._action_raised(place, ex, exc)
+
+    def _fireable(self) -> list[int]:
+        guards, lookups = self._guards, self._lookups
+        return [t for t in self.game.enabled() if guards[t](lookups[t])]
+
+    def _fire(self, candidates: list[int]) -> None:
+        if not candidates:
+            return
+        chosen: dict[int, str] = {}
+        if len(candidates) > 1:
+            candidates = self._resolve_conflicts(candidates, chosen)
+        game = self.game
+        for t in candidates:
+            if not game.is_enabled(t):
+                continue
+            game.fire(t)
+            if self.observers:
+                self._emit(TransitionFired(self.step_count, t, self.path, chosen.get(t)))
+            self._make_calls(self.plan.transitions[t])
+
+    def _resolve_conflicts(self, candidates: list[int], chosen: dict[int, str]) -> list[int]:
+        """Group candidates that share input places; let the policy pick each group's first."""
+        groups: list[list[int]] = []
+        places_of: list[set[int]] = []
+        for t in candidates:
+            inputs = self._inputs[t]
+            hits = [i for i, ps in enumerate(places_of) if ps & inputs]
+            if not hits:
+                groups.append([t])
+                places_of.append(set(inputs))
+                continue
+            first = hits[0]
+            groups[first].append(t)
+            places_of[first] |= inputs
+            for i in reversed(hits[1:]):
+                groups[first].extend(groups.pop(i))
+                places_of[first] |= places_of.pop(i)
+        ordered: list[int] = []
+        for group in groups:
+            if len(group) > 1:
+                group.sort()
+                if self.strict:
+                    group = self._interrupts_first(group)
+                pick = self.policy.choose(Choice(self, self.step_count, tuple(group)))
+                if pick not in group:
+                    raise ValueError(f"choice policy {self.policy.name!r} picked {pick}, not a candidate of {group}")
+                chosen[pick] = self.policy.name
+                group.remove(pick)
+                group.insert(0, pick)
+            ordered.extend(group)
+        return ordered
+
+    def _interrupts_first(self, group: list[int]) -> list[int]:
+        """Upstream's order when an action's end and an interrupt of it can fire in the same
+        step (a timer ending as the action ends): the interrupt goes first."""
+        ends = {p for t in group for p in self._stop_calls[t][0]}
+        if not ends:
+            return group
+        first = [t for t in group if self._stop_calls[t][1] & ends]
+        return first + [t for t in group if t not in first] if first else group
+
+    def _release_unmarked(self) -> None:
+        """Interrupt executables whose action place lost its token without a call on them
+        (e.g. PNPgen's timer places, consumed by an interrupt of the timed action).
+
+        Such an action can no longer be ended by the net; it is told to stop (a robot goal is
+        cancelled) and reported as `release`, which is not one of PNP's trace events.
+        """
+        marking = self.game.marking
+        for place in [p for p in self.running if marking[p] == 0]:
+            ex = self.running.pop(place)
+            self._call(ex, "interrupt", place)
+            self._emit_action("release", ex.name, place)
+
+    def _check_end(self) -> None:
+        marking = self.game.marking
+        plan = self.plan
+        goal = self._reached(plan.goal_places, marking)
+        fail = None if goal is not None else self._reached(plan.fail_places, marking)
+        if goal is None and fail is None:
+            return
+        place = goal if goal is not None else fail
+        self.status = GOAL if goal is not None else FAIL
+        self.outcome = plan.places[place].outcome or self.status
+        self._stop_leftovers()
+        self._emit(PlanEnded(self.step_count, self.path, self.status, self.outcome))
+
+    def _stop_leftovers(self) -> None:
+        """Stop the actions still running when the plan ends: they did not finish, so each
+        is interrupted (a robot goal is cancelled). Reported as `interrupt`; in strict mode as
+        `release`, which is not a trace event, because upstream reports nothing for them."""
+        self.end_all("interrupt", "release" if self.strict else "interrupt")
+
+    def _check_unhandled_failures(self) -> None:
+        """End the plan as a fail when a marked action has failed and no transition of the
+        net could ever take its failure (PNP itself would wait forever)."""
+        marking = self.game.marking
+        handled = self._fail_handled
+        found = next(
+            (
+                (place, ex)
+                for place, ex in self.running.items()
+                if ex.failed and not ex.finished and marking[place] > 0 and place not in handled
+            ),
+            None,
+        )
+        if found is None:
+            return
+        place, ex = found
+        reason = getattr(ex, "reason", None)
+        self.failure = (ex.name, reason if isinstance(reason, str) else None)
+        self.status = FAIL
+        self.outcome = FAILED_OUTCOME
+        del self.running[place]
+        self._call(ex, "fail", place)  # acknowledged, as an `X.fail` transition would
+        self._emit_action("fail", ex.name, place)
+        self.end_all("interrupt")
+        self._emit(PlanEnded(self.step_count, self.path, FAIL, FAILED_OUTCOME, *self.failure))
+
+    def _reached(self, targets: list[tuple[int, int]], marking: list[int]) -> int | None:
+        """The place that ends the plan, or None. Default: any target at its count; strict:
+        every target exactly at its count (upstream PNP)."""
+        if not targets:
+            return None
+        if self.strict:
+            return targets[0][0] if all(marking[p] == n for p, n in targets) else None
+        for p, n in targets:
+            if marking[p] >= n:
+                return p
+        return None
+
+    # -- calls ----------------------------------------------------------------------------
+
+    def _make_calls(self, tr: PlanTransition) -> None:
+        for call in tr.calls:
+            for place in call.places:
+                self._apply(call.kind, call.action, place)
+
+    def _apply(self, kind: str, action: str, place: int) -> None:
+        if kind == "start":
+            old = self.running.pop(place, None)
+            if old is not None:
+                self._call(old, "interrupt")
+            self.suspended.pop(place, None)
+            ex = self._create(action, place)
+            if ex is None:
+                return
+            self.running[place] = ex
+            self._call(ex, "start", place)
+        elif kind == "resume":
+            ex = self.suspended.pop(place, None) or self.running.get(place)
+            if ex is None:
+                return
+            self.running[place] = ex
+            self._call(ex, "resume", place)
+        else:
+            ex = self.running.pop(place, None)
+            if ex is None:
+                return
+            if kind == "interrupt":
+                self.suspended[place] = ex
+            self._call(ex, kind, place)
+        self._emit_action(kind, action, place)
+
+    def _create(self, action: str, place: int) -> Executable | None:
+        sub = self.plan.subplans.get(action)
+        try:
+            if sub is not None:
+                return SubPlanExecutable(self, action, sub)
+            return self.factory(action, place)
+        except Exception as exc:
+            # Keep the token meaningful: a failed placeholder lets `X.fail` transitions fire.
+            self._action_raised(place, None, exc, action)
+            return FailedExecutable(action, repr(exc))
+
+    def _call(self, ex: Executable, kind: str, place: int | None = None) -> None:
+        """Call `ex.<kind>()`; an exception never passes silently: it is logged and becomes an
+        `error` event (and, for an action still on its place, a failure of that action)."""
+        try:
+            getattr(ex, kind)()
+        except Exception as exc:
+            log.warning("%s: %s.%s() raised %r", self.path, getattr(ex, "name", "?"), kind, exc)
+            if place is not None:
+                self._action_raised(place, ex, exc)
+            else:  # an executable already taken off its place (replaced, or the plan ended)
+                self._emit(ActionEvent(self.step_count, "error", getattr(ex, "name", "?"), -1, self.path, reason=repr(exc)))
+
+    def _action_raised(self, place: int, ex: Executable | None, exc: Exception, name: str | None = None) -> None:
+        """An action raised: record it as failed (the action layer refines this)."""
+        marker = getattr(ex, "mark_failed", None)
+        if marker is not None:
+            marker("exception", exc)
+        self._emit(
+            ActionEvent(self.step_count, "error", name or getattr(ex, "name", "?"), place, self.path, reason=repr(exc))
+        )
+
+    # -- conditions -----------------------------------------------------------------------
+
+    def _make_lookup(self, tr: PlanTransition) -> Callable[[str], bool | None]:
+        internal = tr.internal
+        cache = self._cache
+        running = self.running
+
+        def value_of(atom: str) -> bool | None:
+            spec = internal.get(atom)
+            if spec is not None:
+                condition, places = spec
+                for p in places:
+                    ex = running.get(p)
+                    if ex is None:
+                        continue
+                    if condition == "finished" and ex.finished:
+                        return True
+                    if condition == "failed" and ex.failed:
+                        return True
+                    if condition == "running" and not ex.finished and not ex.failed:
+                        return True
+                return False
+            if atom in cache:
+                return cache[atom]
+            value = self.conditions.value(atom)
+            cache[atom] = value
+            return value
+
+        return value_of
+
+    # -- observers ------------------------------------------------------------------------
+
+    def _emit(self, event: object) -> None:
+        for obs in self.observers:
+            obs.on_event(event)
+
+    def _emit_action(self, kind: str, action: str, place: int) -> None:
+        if self.observers:
+            sub = action in self.plan.subplans
+            self._emit(ActionEvent(self.step_count, kind, action, place, self.path, subplan=sub))
+
+
+def failure_handled_places(plan: Plan) -> frozenset[int]:
+    """Action places whose failure some transition can take: it consumes the place and calls
+    `X.fail` on it, or its guard reads `X.failed` of it (`on_fail:`, failure rules, `X.fail`)."""
+    net = plan.net
+    handled: set[int] = set()
+    for t in plan.transitions:
+        inputs = {p for p, _ in net.inputs(t.index)}
+        for call in t.calls:
+            if call.kind == "fail":
+                handled.update(inputs.intersection(call.places))
+        for condition, places in t.internal.values():
+            if condition == "failed":
+                handled.update(inputs.intersection(places))
+    return frozenset(handled)
+
+
+def _stopped_places(t: PlanTransition) -> tuple[frozenset[int], frozenset[int]]:
+    """(places t ends, places t interrupts) through its calls."""
+    ends = frozenset(p for c in t.calls if c.kind == "end" for p in c.places)
+    interrupts = frozenset(p for c in t.calls if c.kind == "interrupt" for p in c.places)
+    return ends, interrupts
+
+
+class FailedExecutable:
+    """Stands in an action place whose executable could not be made: it has failed."""
+
+    def __init__(self, name: str, reason: str) -> None:
+        self.name = name
+        self.reason = reason
+
+    def start(self) -> None: ...
+
+    def step(self) -> None: ...
+
+    def end(self) -> None: ...
+
+    def interrupt(self) -> None: ...
+
+    def resume(self) -> None: ...
+
+    def fail(self) -> None: ...
+
+    finished = False
+    failed = True
+
+
+class SubPlanExecutable:
+    """A sub-plan running in its parent's action place (docs/semantics.md §5)."""
+
+    def __init__(self, parent: Executor, name: str, plan: Plan) -> None:
+        self.name = name
+        for_subplan = getattr(parent.factory, "for_subplan", None)
+        factory = for_subplan(name, plan) if for_subplan is not None else parent.factory
+        self.child = Executor(
+            plan,
+            factory,
+            parent.conditions,
+            parent.policy,
+            parent.strict,
+            parent.observers,
+            path=f"{parent.path}/{name}",
+        )
+        self._parent = parent
+
+    def start(self) -> None:
+        self.child.reset()
+        self.child.step_count = self._parent.step_count
+
+    def step(self) -> None:
+        self.child.step_count = self._parent.step_count - 1
+        self.child.step()
+
+    def end(self) -> None:
+        self.child.end_all()
+
+    def interrupt(self) -> None:
+        self.child.end_all("interrupt")
+
+    def resume(self) -> None:
+        pass
+
+    def fail(self) -> None:
+        self.child.end_all("interrupt")
+
+    @property
+    def finished(self) -> bool:
+        return self.child.status == GOAL
+
+    @property
+    def failed(self) -> bool:
+        return self.child.status == FAIL
