@@ -55,11 +55,14 @@ class LearnerConfig:
     untried: str = "propagate"
     """How an untried pair's optimism spreads: "propagate" (its state is worth the pair's bound)
     or "local" (tried when its state is reached, the state worth its best tried action)."""
-    greedy_pessimism: float = 0.0
-    """The greedy policy's lower confidence bound: Q - c sqrt(1/N) (0: the plain estimate)."""
-    optimism: str = "path"
-    """Where the bonus counts: "path" (UCBVI, summed along the path) or "step" (this step's pair
-    only, what follows valued by the greedy lower confidence bound)."""
+    greedy_pessimism: float = 0.3
+    """The greedy policy's lower confidence bound, Q - c sqrt(1/N) at every pair (0: the plain
+    estimate): a pair seen a few times cannot win by luck (docs/museum.md, "What the simulation
+    gives")."""
+    optimism: str = "step"
+    """Where the bonus counts: "step" (the pair taken now only, what follows valued by the greedy
+    lower confidence bound: a visitor is not walked into every little-known part of the tour) or
+    "path" (UCBVI as Azar et al. and the paper: the bonuses of the whole path add up)."""
     net_bounds: bool = True
     """Optimism bounded by the nets: an option is worth at most the rewarded steps the plan
     still allows after it (the paper: H - h for every option)."""
@@ -75,6 +78,8 @@ class LearnerConfig:
 
 PAPER_LEARNER = LearnerConfig(
     optimistic=False,
+    optimism="path",
+    greedy_pessimism=0.0,
     stage_counts=True,
     cap_q=False,
     bonus="hoeffding",
