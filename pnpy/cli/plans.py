@@ -63,8 +63,8 @@ def validate_file(
         plan = load_plan(path)
     except PlanError as exc:
         return [exc.diagnostic]
-    if vocabulary is None and plan.meta.get("conditions"):
-        vocabulary = {str(c) for c in plan.meta["conditions"]}
+    if vocabulary is None and plan.meta.conditions:
+        vocabulary = set(plan.meta.conditions)
     found = list(plan.warnings)
     for sub in plan.subplans.values():
         found.extend(sub.warnings)

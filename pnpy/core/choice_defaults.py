@@ -21,9 +21,6 @@ if TYPE_CHECKING:
 
 __all__ = ["PlanDefaults", "StaticChoice", "choice_point_of", "static_default"]
 
-_GUARDS: dict[str, object] = {}
-
-
 _POINT_OF: dict[int, tuple[object, dict[int, ChoicePointSpec]]] = {}
 
 
@@ -49,7 +46,8 @@ def static_default(choice: "Choice") -> int | None:
     if cp is None:
         return None
     option_of = {t: name for name, ts in cp.options.items() for t in ts}
-    wanted = [opt for guard, opt in cp.meta.get("default_rule", ()) if _holds(guard, choice)]
+    value = choice.executor.conditions.value
+    wanted = [rule.option for rule in cp.meta.default_rules if rule.holds(value)]
     if cp.default is not None:
         wanted.append(cp.default)
     for option in wanted:
@@ -57,15 +55,6 @@ def static_default(choice: "Choice") -> int | None:
             if option_of.get(t) == option:
                 return t
     return None
-
-
-def _holds(guard_text: str, choice: "Choice") -> bool:
-    from pnpy.core.guards import parse_guard
-
-    guard = _GUARDS.get(guard_text)
-    if guard is None:
-        guard = _GUARDS[guard_text] = parse_guard(guard_text)
-    return bool(guard.evaluate(choice.executor.conditions.value))  # type: ignore[attr-defined]
 
 
 class StaticChoice:

@@ -153,7 +153,7 @@ class Executor:
         self._guards = [t.guard.compile() for t in plan.transitions]
         self._lookups = [self._make_lookup(t) for t in plan.transitions]
         self._inputs = [frozenset(p for p, _ in plan.net.inputs(t.index)) for t in plan.transitions]
-        self.unhandled_failure = unhandled_failure or plan.meta.get("unhandled_failure") or "fail"
+        self.unhandled_failure = unhandled_failure or plan.meta.unhandled_failure or "fail"
         if self.unhandled_failure not in UNHANDLED_FAILURE_MODES:
             raise ValueError(f"unhandled_failure must be one of {UNHANDLED_FAILURE_MODES}, got {self.unhandled_failure!r}")
         self._fail_handled = failure_handled_places(plan)

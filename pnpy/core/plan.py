@@ -22,6 +22,7 @@ from pnpy.core.labels import (
     parse_place_label,
     parse_transition_label,
 )
+from pnpy.core.plan_meta import ChoiceMeta, PlanMeta
 from pnpy.petri.net import NetError, PetriNet
 
 
@@ -86,7 +87,7 @@ class ChoicePointSpec:
     options: dict[str, tuple[int, ...]]
     default: str | None = None
     location: Location | None = None
-    meta: dict[str, Any] = field(default_factory=dict)
+    meta: ChoiceMeta = field(default_factory=ChoiceMeta)
 
 
 @dataclass
@@ -102,7 +103,7 @@ class Plan:
     warnings: list[Diagnostic] = field(default_factory=list)
     comments: list[tuple[str, tuple[float, float] | None]] = field(default_factory=list)
     choice_points: list[ChoicePointSpec] = field(default_factory=list)
-    meta: dict[str, Any] = field(default_factory=dict)
+    meta: PlanMeta = field(default_factory=PlanMeta)
 
     def __post_init__(self) -> None:
         self.action_places: dict[int, str] = {p.index: p.action for p in self.places if p.action}
@@ -144,7 +145,9 @@ class PlanBuilder:
         self.warnings: list[Diagnostic] = []
         self.comments: list[tuple[str, tuple[float, float] | None]] = []
         self.choice_points: list[ChoicePointSpec] = []
-        self.meta: dict[str, Any] = {}
+        self.meta = PlanMeta()
+        self.woven: set[str] = set()
+        """Exec places that execution rules were woven at (pnpy.exec_rules.weave)."""
         self.strict_calls = strict_calls
         self.any_names = any_names
         """PNML input: guard atoms may be any name without blanks or operators (`5.finished`)."""
@@ -222,7 +225,7 @@ class PlanBuilder:
         places = self._build_places()
         transitions = [self._build_transition(i, places) for i in range(len(self._transitions))]
         if self.any_names:
-            self.meta.setdefault("any_names", True)
+            self.meta.any_names = True
         plan = Plan(
             name=self.name,
             source=self.source,

@@ -17,8 +17,7 @@ place, as PNPgen does, so woven and generated nets take the same number of steps
 
 from __future__ import annotations
 
-import weakref
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from pnpy.core.diagnostics import Location, PlanError
 from pnpy.core.guards import TRUE, Guard, GuardSyntaxError, all_of, parse_guard
@@ -31,15 +30,11 @@ from pnpy.exec_rules.sites import NetView, Site, find_site, find_sites
 MAX_RULE_DEPTH = 8
 """How deep recovery actions marked `*` (rules apply to them too) may nest."""
 
-_WOVEN: "weakref.WeakKeyDictionary[PlanBuilder, set[str]]" = weakref.WeakKeyDictionary()
-"""Per builder, the places weaving made that rules must not guard (recovery actions)."""
-
-
 def weave(builder: PlanBuilder, rules: list[Rule]) -> None:
     """Apply `rules` to every action place of `builder` they match (see the module doc)."""
     if not rules:
         return
-    woven = _WOVEN.setdefault(builder, set())
+    woven = builder.woven  # places weaving made, that rules must not guard (recovery actions)
     view = NetView.of(builder)
     sites = {view.place_id(s.place): s for s in find_sites(view, woven)}
     queue: list[tuple[str, int]] = [(pid, 0) for pid in sites]
@@ -71,7 +66,6 @@ def weave(builder: PlanBuilder, rules: list[Rule]) -> None:
 
 def weave_at(builder: PlanBuilder, rule: Rule, place_id: str) -> None:
     """Apply one rule to one action place (inline rules of text plans), whatever its name."""
-    _WOVEN.setdefault(builder, set())
     view = NetView.of(builder)
     site = find_site(view, builder.net.place(place_id))
     if site is None:
@@ -81,7 +75,7 @@ def weave_at(builder: PlanBuilder, rule: Rule, place_id: str) -> None:
 
 def apply_rules(plan: Plan, rules: list[Rule]) -> Plan:
     """A built plan with rules woven in (rebuilt from its nodes; sub-plans kept)."""
-    builder = PlanBuilder(plan.name, plan.source, strict_calls=False, any_names=bool(plan.meta.get("any_names")))
+    builder = PlanBuilder(plan.name, plan.source, strict_calls=False, any_names=plan.meta.any_names)
     for p in plan.places:
         builder.add_place(p.id, p.label.text, plan.net.initial[p.index], p.location, p.outcome, p.position, p.params)
     for t in plan.transitions:
@@ -94,7 +88,7 @@ def apply_rules(plan: Plan, rules: list[Rule]) -> Plan:
     builder.warnings.extend(plan.warnings)
     builder.comments.extend(plan.comments)
     builder.choice_points.extend(plan.choice_points)
-    builder.meta.update(plan.meta)
+    builder.meta = replace(plan.meta)
     weave(builder, rules)
     woven = builder.build()
     woven.subplans.update(plan.subplans)
@@ -148,8 +142,7 @@ def weave_rule(builder: PlanBuilder, site: Site, rule: Rule) -> list[str]:
         sink.arc(current, t, loc)
         for pid, w in target.places.items():
             sink.arc(t, pid, loc, w)
-    woven = _WOVEN.setdefault(builder, set())
-    woven.update(p for p in sink.made_places if p not in ruled)
+    builder.woven.update(p for p in sink.made_places if p not in ruled)
     return ruled
 
 
@@ -275,7 +268,7 @@ def _outcome_place(builder: PlanBuilder, goal: bool, outcome: str | None, loc: L
         return candidates[0]
     sink = BuilderSink(builder, "o")
     pid = sink.place(word if outcome is None else f"{outcome} {word}", loc)
-    _WOVEN.setdefault(builder, set()).add(pid)
+    builder.woven.add(pid)
     return pid
 
 

@@ -64,9 +64,9 @@ def _key(path: Path, instance: str | None) -> str:
 
 def attach_subplans(plan: Plan, path: Path, stack: tuple[str, ...]) -> None:
     """Resolve every action place of `plan` that names a plan file: one given explicitly by
-    the plan (`plan.meta["subplan_files"]`, relative to it), else one beside `path`."""
+    the plan (`plan.meta.subplan_files`, relative to it), else one beside `path`."""
     directory = path.parent
-    explicit = plan.meta.get("subplan_files") or {}
+    explicit = plan.meta.subplan_files
     listing = plan_file_names(directory)
     for place in plan.places:
         action = place.action

@@ -18,11 +18,12 @@ space is never materialised.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Callable, Iterable, Sequence
 
 from pnpy.learning.space import ActionGraph, action_graph, horizon, option_starts, return_bounds, successor_table
 from pnpy.core.plan import Plan
+from pnpy.core.plan_meta import LearningSpec
 
 LEVELS = ("LOW", "MEDIUM", "HIGH")
 NO_TERMINAL = "none"
@@ -33,6 +34,14 @@ ConditionValue = Callable[[str], "bool | None"]
 
 @dataclass(frozen=True)
 class MdpState:
+    """One state s = <v_1..v_F, n, a_p, e, t> (see the module docstring).
+
+    Its one string form, what the episode store keeps (`key()`, read back by `from_key`):
+    ``plan|bits|previous|level|terminal``, e.g. ``art|0110000|describeExhibit|HIGH|none``:
+    the plan's name, the flags as one digit each, the previous action, the level, the terminal
+    outcome (`none` while running). Plan and action names never hold ``|``.
+    """
+
     plan: str
     flags: tuple[int, ...]
     previous: str
@@ -40,16 +49,30 @@ class MdpState:
     terminal: str = NO_TERMINAL
 
     def key(self) -> str:
-        """A readable, stable text key (what the episode store keeps)."""
+        """The stored form ``plan|bits|previous|level|terminal`` (stable: stores written before
+        keep loading)."""
         bits = "".join(str(f) for f in self.flags)
         return f"{self.plan}|{bits}|{self.previous}|{self.level}|{self.terminal}"
+
+    @classmethod
+    def from_key(cls, key: str) -> "MdpState":
+        """The state of a stored form (inverse of `key()`); ValueError if it is not one."""
+        parts = key.split("|")
+        if len(parts) != 5:
+            raise ValueError(f"not a stored MDP state (plan|bits|previous|level|terminal): {key!r}")
+        plan, bits, prev, level, term = parts
+        return cls(plan, tuple(int(b) for b in bits), prev, level, term)
+
+    def ended(self, terminal: str) -> "MdpState":
+        """This state with the run's terminal outcome."""
+        return replace(self, terminal=terminal)
 
 
 def learnable_actions(plan: Plan) -> list[str]:
     """A of one plan: its declared learning actions, else its choice points' options."""
-    declared = _learning_meta(plan).get("actions")
+    declared = _learning(plan).actions
     if declared:
-        return [str(a) for a in declared]
+        return list(declared)
     out: list[str] = []
     for cp in plan.choice_points:
         for option in cp.options:
@@ -58,61 +81,63 @@ def learnable_actions(plan: Plan) -> list[str]:
     return out
 
 
-def _learning_meta(plan: Plan) -> dict:
-    learning = plan.meta.get("learning")
-    return learning if isinstance(learning, dict) else {}
+_NO_LEARNING = LearningSpec()
+
+
+def _learning(plan: Plan) -> LearningSpec:
+    """The plan's `learning:` block (the defaults when it has none)."""
+    return plan.meta.learning or _NO_LEARNING
 
 
 def feature_conditions(plan: Plan) -> list[str]:
     """The conditions a plan's `learning: features:` names: state bits read when a step ends."""
-    return [str(c) for c in _learning_meta(plan).get("feature_conditions", ())]
+    return list(_learning(plan).feature_conditions)
 
 
 def last_features(plan: Plan) -> list[tuple[str, ...]]:
     """The `{last: GLOB}` groups of a plan's `learning: features:`: per group, one-hot bits of
     which of its actions started last in the episode (the museum: where the robot stands)."""
-    return [tuple(str(a) for a in g) for g in _learning_meta(plan).get("feature_last", ())]
+    return list(_learning(plan).feature_last)
 
 
 def level_in_state(plan: Plan) -> bool:
     """Whether the engagement level is part of the learner's state (`learning: level:`)."""
-    return _learning_meta(plan).get("level", True) is not False
+    return _learning(plan).level
 
 
 def paid_actions(plan: Plan) -> list[str] | None:
     """The learnable actions whose measured engagement is a step's reward (`learning: reward:`);
     None when the plan does not say (every step pays, as the paper)."""
-    paid = _learning_meta(plan).get("reward")
-    return None if paid is None else [str(a) for a in paid]
+    paid = _learning(plan).reward
+    return None if paid is None else list(paid)
 
 
 def learned_choices(plan: Plan) -> frozenset[str] | None:
     """The choice points a plan's `learning: choices:` gives the learner; None: all of them."""
-    owned = _learning_meta(plan).get("choices")
-    return None if owned is None else frozenset(str(c) for c in owned)
+    owned = _learning(plan).choices
+    return None if owned is None else frozenset(owned)
 
 
 def feature_places(plan: Plan) -> list[int]:
     """Indices of the places whose marking is a state feature, in declared order.
 
-    Declared as `plan.meta["state"]["places"]` (ids or labels); by default the "done" places
-    of at-most-once options, in option order (for a tour: one visited flag per exhibit).
+    Declared as `learning: features:` or `state: places:` (ids or labels); by default the
+    "done" places of at-most-once options, in option order (for a tour: one visited flag per
+    exhibit).
     """
-    learning = _learning_meta(plan)
-    if "features" in learning:
-        return [plan.place_named(str(n)).index for n in learning["features"]]
-    state = plan.meta.get("state") if isinstance(plan.meta.get("state"), dict) else {}
-    names = state.get("places") if state else None
-    if names:
-        ids = names.values() if isinstance(names, dict) else names
-        return [plan.place_named(str(n)).index for n in ids]
+    learning = _learning(plan)
+    if learning.features is not None:
+        return [plan.place_named(n).index for n in learning.features]
+    state = plan.meta.state
+    if state is not None and state.places:
+        return [plan.place_named(n).index for n in state.places.values()]
     out: list[int] = []
     for cp in plan.choice_points:
-        once = cp.meta.get("once_places", {}) if cp.meta else {}
+        once = cp.meta.once_places
         for option in cp.options:
             if option in once:
                 done = once[option][1]
-                idx = plan.place_named(str(done)).index
+                idx = plan.place_named(done).index
                 if idx not in out:
                     out.append(idx)
     return out
@@ -179,14 +204,14 @@ class Deployment:
         self.graphs: dict[str, ActionGraph] = {p.name: action_graph(p, tuple(self.actions)) for p in plans}
         self.option_steps = {p.name: option_starts(p, set(self.actions)) for p in plans}
         """Per plan: option transitions that are MDP steps themselves (options with no action of their name)."""
-        declared_h = [h for h in (_learning_meta(p).get("horizon") for p in plans) if h]
+        declared_h = [h for h in (_learning(p).horizon for p in plans) if h]
         self.horizon = horizon_override or (max(declared_h) if declared_h else max(horizon(g) for g in self.graphs.values()))
         if self.horizon < 1:
             raise ValueError(
                 f"no learnable action ({', '.join(self.actions)}) can start in any run of the plans: "
                 "name the choice points' options, or actions their options start, in `learning: actions:`"
             )
-        declared_init = [_learning_meta(p).get("initial") for p in plans]
+        declared_init = [_learning(p).initial for p in plans]
         self.initial_previous = initial_previous or next((i for i in declared_init if i), None) or self.actions[0]
         self.initial_level = initial_level
         self._decision_cache: dict[tuple[str, tuple[int, ...], str], frozenset[str]] | None = None

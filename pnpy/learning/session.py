@@ -218,10 +218,8 @@ class LearningSession:
         return len(rows)
 
 
-def state_from_key(key: str) -> MdpState:
-    """Inverse of `MdpState.key()`."""
-    plan, bits, prev, level, term = key.split("|")
-    return MdpState(plan, tuple(int(b) for b in bits), prev, level, term)
+state_from_key = MdpState.from_key
+"""Inverse of `MdpState.key()` (the store's string form)."""
 
 
 def _learner_decides(deployment: Deployment, choice: Choice) -> bool:
@@ -295,7 +293,7 @@ class _Episode:
         if step.next_state is not None:  # already read (at a choice): only the terminal may change
             if terminal != NO_TERMINAL:
                 prev = step.next_state
-                step.next_state = MdpState(prev.plan, prev.flags, prev.previous, prev.level, terminal)
+                step.next_state = prev.ended(terminal)
             return
         if self.pending_end is not None:
             flags, place, action = self.pending_end

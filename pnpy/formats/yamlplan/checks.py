@@ -19,7 +19,7 @@ def choice_runout_warnings(plan: Plan) -> list[Diagnostic]:
     risky = [
         cp
         for cp in plan.choice_points
-        if not cp.meta.get("otherwise") and set(cp.meta.get("once_places", {})) == set(cp.options)
+        if not cp.meta.otherwise and set(cp.meta.once_places) == set(cp.options)
     ]
     if not risky:
         return []
@@ -28,7 +28,8 @@ def choice_runout_warnings(plan: Plan) -> list[Diagnostic]:
     out: list[Diagnostic] = []
     for cp in risky:
         where = cp.location or plan.places[0].location
-        place = net.place(cp.meta["place"])
+        assert cp.meta.place is not None  # the YAML compiler's choice points name their place
+        place = net.place(cp.meta.place)
         options = [t for ts in cp.options.values() for t in ts]
         stuck = any(_runs_out(reach, i, place, options) for i in range(len(reach)))
         if stuck:

@@ -11,13 +11,12 @@ from __future__ import annotations
 
 import fnmatch
 from pathlib import Path
-from typing import Any
-
 import yaml
 
 from pnpy.core.diagnostics import Location, PlanError
 from pnpy.core.guards import internal_condition, is_atom
 from pnpy.core.plan import ChoicePointSpec, Plan, PlanBuilder
+from pnpy.core.plan_meta import ChoiceMeta, DefaultRule, LearningSpec, PlanMeta, StateSpec
 from pnpy.exec_rules import Rule, parse_rules_file, parse_rules_node, weave
 from pnpy.formats.pnml import plan_name_from_path
 from pnpy.formats.yamlplan.checks import choice_runout_warnings
@@ -247,37 +246,31 @@ def _spec(r: ChoiceRecord, place_ids: dict[int, str], index: dict[int, int]) -> 
         options={name: (index[t],) for name, t in r.options.items()},
         default=r.default,
         location=r.location,
-        meta={
-            "place": place_ids[r.place],
-            "default_rule": [(str(g), option) for g, option in r.rule],
-            "once_places": {o: (place_ids[a], place_ids[d]) for o, (a, d) in r.once.items()},
-            "otherwise": "otherwise" if r.otherwise else None,
-            "option_actions": dict(r.actions),
-        },
+        meta=ChoiceMeta(
+            place=place_ids[r.place],
+            default_rules=tuple(DefaultRule(g, option) for g, option in r.rule),
+            once_places={o: (place_ids[a], place_ids[d]) for o, (a, d) in r.once.items()},
+            otherwise=r.otherwise,
+            option_actions=dict(r.actions),
+        ),
     )
 
 
-def _meta(doc: Map, c: Compiler, instance: Instance, v: Vocabulary, place_ids: dict[int, str]) -> dict[str, Any]:
-    meta: dict[str, Any] = {"format": "yaml", "labels": {n: place_ids[h] for n, (h, _) in c.labels.items()}}
+def _meta(doc: Map, c: Compiler, instance: Instance, v: Vocabulary, place_ids: dict[int, str]) -> PlanMeta:
+    meta = PlanMeta(format="yaml", labels={n: place_ids[h] for n, (h, _) in c.labels.items()})
     if doc.get("description") is not None:
-        meta["description"] = text(doc["description"], "`description:`")
-    if v.actions is not None:
-        meta["actions"] = v.actions
-    if v.conditions is not None:
-        meta["conditions"] = v.conditions
-    if v.outcomes is not None:
-        meta["outcomes"] = v.outcomes
-    if instance.name is not None:
-        meta["instance"] = instance.name
-    if instance.values:
-        meta["parameters"] = {k: construct(n) for k, n in instance.values.items()}
-    if c.subplan_files:
-        meta["subplan_files"] = dict(c.subplan_files)
+        meta.description = text(doc["description"], "`description:`")
+    meta.actions = v.actions
+    meta.conditions = v.conditions
+    meta.outcomes = v.outcomes
+    meta.instance = instance.name
+    meta.parameters = {k: construct(n) for k, n in instance.values.items()}
+    meta.subplan_files = dict(c.subplan_files)
     if doc.get("unhandled_failure") is not None:
-        meta["unhandled_failure"] = _unhandled_failure(doc["unhandled_failure"])
-    meta["state"] = _state(doc.get("state"), c, place_ids)
+        meta.unhandled_failure = _unhandled_failure(doc["unhandled_failure"])
+    meta.state = _state(doc.get("state"), c, place_ids)
     if doc.get("learning") is not None and not is_null(doc["learning"]):
-        meta["learning"] = _learning(doc["learning"], meta["state"], meta.get("conditions"), [ch.name for ch in c.choices])
+        meta.learning = _learning(doc["learning"], meta.state, meta.conditions, [ch.name for ch in c.choices])
     return meta
 
 
@@ -289,74 +282,80 @@ def _unhandled_failure(node: yaml.Node) -> str:
     return word
 
 
-def _learning(
-    node: yaml.Node, state: dict[str, Any], conditions: list[str] | None, choice_names: list[str]
-) -> dict[str, Any]:
+def _learning(node: yaml.Node, state: StateSpec, conditions: list[str] | None, choice_names: list[str]) -> LearningSpec:
     """The learning layer's MDP vocabulary: actions, state features (visited flags and declared
     conditions), initial action, horizon, the actions whose engagement is the reward, and the
     choice points the learner decides (the others follow the plan's defaults)."""
     m = mapping(node, "`learning:`")
     m.check_keys(LEARNING_KEYS, "`learning:`")
-    out: dict[str, Any] = {}
+    actions: list[str] | None = None
+    features: list[str] | None = None
+    feature_conditions: list[str] = []
+    feature_last: list[tuple[str, ...]] = []
+    level = True
+    initial: str | None = None
+    choices: list[str] | None = None
+    reward: list[str] | None = None
+    horizon: int | None = None
     if m.get("actions") is not None:
-        out["actions"] = [word for word, _ in text_list(m["actions"], "`learning: actions:`")]
+        actions = [word for word, _ in text_list(m["actions"], "`learning: actions:`")]
     if m.get("features") is not None:
-        features: list[Any] = []
-        feature_conditions: list[str] = []
-        feature_last: list[list[str]] = []
+        features = []
         items = [m["features"]] if isinstance(m["features"], yaml.ScalarNode) else sequence(m["features"], "`learning: features:`")
         for item in items:
             if isinstance(item, yaml.MappingNode):
-                feature_last.append(_last_feature(item, out.get("actions")))
+                feature_last.append(tuple(_last_feature(item, actions)))
                 continue
             word = text(item, "each entry of `learning: features:`")
-            matches = [o for o in state["visited"] if fnmatch.fnmatchcase(o, word)]
+            matches = [o for o in state.visited if fnmatch.fnmatchcase(o, word)]
             if matches:
-                features.extend(state["visited"][o] for o in matches if state["visited"][o] not in features)
+                features.extend(state.visited[o] for o in matches if state.visited[o] not in features)
             elif conditions is not None and word in conditions:
                 if word not in feature_conditions:
                     feature_conditions.append(word)
             else:
-                known = list(state["visited"]) + list(conditions or ())
+                known = list(state.visited) + list(conditions or ())
                 raise fail(
                     f"`learning: features:` {word!r} matches no `once` option and no declared condition"
                     f"{did_you_mean(word, known)}",
                     item,
                 )
-        out["features"] = features
-        if feature_conditions:
-            out["feature_conditions"] = feature_conditions
-        if feature_last:
-            out["feature_last"] = feature_last
     if m.get("level") is not None:
-        out["level"] = boolean(m["level"], "`learning: level:`")
+        level = boolean(m["level"], "`learning: level:`")
     if m.get("initial") is not None:
-        out["initial"] = text(m["initial"], "`learning: initial:`")
-        if "actions" in out and out["initial"] not in out["actions"]:
-            raise fail(f"`learning: initial:` {out['initial']!r} is not one of the learning actions", m["initial"])
+        initial = text(m["initial"], "`learning: initial:`")
+        if actions is not None and initial not in actions:
+            raise fail(f"`learning: initial:` {initial!r} is not one of the learning actions", m["initial"])
     if m.get("choices") is not None:
-        owned: list[str] = []
+        choices = []
         for word, item in text_list(m["choices"], "`learning: choices:`"):
             if word not in choice_names:
                 raise fail(f"`learning: choices:` {word!r} is not a choice point of this plan{did_you_mean(word, choice_names)}", item)
-            if word not in owned:
-                owned.append(word)
-        out["choices"] = owned
+            if word not in choices:
+                choices.append(word)
     if m.get("reward") is not None:
-        paid: list[str] = []
+        reward = []
         for word, item in text_list(m["reward"], "`learning: reward:`"):
-            known = out.get("actions")
-            matches = [a for a in known if fnmatch.fnmatchcase(a, word)] if known is not None else [word]
+            matches = [a for a in actions if fnmatch.fnmatchcase(a, word)] if actions is not None else [word]
             if not matches:
-                raise fail(f"`learning: reward:` {word!r} matches no learning action{did_you_mean(word, known or [])}", item)
-            paid.extend(a for a in matches if a not in paid)
-        out["reward"] = paid
+                raise fail(f"`learning: reward:` {word!r} matches no learning action{did_you_mean(word, actions or [])}", item)
+            reward.extend(a for a in matches if a not in reward)
     if m.get("horizon") is not None:
         value = construct(m["horizon"])
         if not isinstance(value, int) or isinstance(value, bool) or value < 1:
             raise fail("`learning: horizon:` must be a positive integer", m["horizon"])
-        out["horizon"] = value
-    return out
+        horizon = value
+    return LearningSpec(
+        actions=None if actions is None else tuple(actions),
+        features=None if features is None else tuple(features),
+        feature_conditions=tuple(feature_conditions),
+        feature_last=tuple(feature_last),
+        level=level,
+        initial=initial,
+        choices=None if choices is None else tuple(choices),
+        reward=None if reward is None else tuple(reward),
+        horizon=horizon,
+    )
 
 
 def _last_feature(node: yaml.MappingNode, actions: list[str] | None) -> list[str]:
@@ -373,26 +372,26 @@ def _last_feature(node: yaml.MappingNode, actions: list[str] | None) -> list[str
     return matches
 
 
-def _state(node: yaml.Node | None, c: Compiler, place_ids: dict[int, str]) -> dict[str, Any]:
+def _state(node: yaml.Node | None, c: Compiler, place_ids: dict[int, str]) -> StateSpec:
     """The learning layer's state features: named places, conditions, visited flags."""
-    state: dict[str, Any] = {"places": {}, "conditions": [], "visited": {}}
+    state = StateSpec()
     visited = True
     if node is not None and not is_null(node):
         m = mapping(node, "`state:`")
         m.check_keys(STATE_KEYS, "`state:`")
         if m.get("places") is not None:
             for word, item in text_list(m["places"], "`state: places:`"):
-                state["places"][word] = place_ids[c.target(word, item)]
+                state.places[word] = place_ids[c.target(word, item)]
         if m.get("conditions") is not None:
             for atom, item in text_list(m["conditions"], "`state: conditions:`"):
                 declared = c.vocabulary.conditions
                 if declared is not None and atom not in declared:
                     raise fail(f"unknown condition {atom!r}{did_you_mean(atom, declared)} (see `conditions:`)", item)
-                state["conditions"].append(atom)
+                state.conditions.append(atom)
         if m.get("visited") is not None:
             visited = boolean(m["visited"], "`state: visited:`")
     if visited:
-        state["visited"] = {o: place_ids[done] for o, (_, done) in c.once_places.items()}
+        state.visited = {o: place_ids[done] for o, (_, done) in c.once_places.items()}
     return state
 
 

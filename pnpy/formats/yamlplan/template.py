@@ -59,7 +59,7 @@ class Instance:
     name: str | None
     env: Env
     values: dict[str, yaml.Node] = field(default_factory=dict)
-    """The parameter values of this instance (for `Plan.meta["parameters"]`)."""
+    """The parameter values of this instance (for `Plan.meta.parameters`)."""
 
 
 def read_instances(doc: Map, base: Path) -> list[Instance]:

@@ -33,10 +33,10 @@ def test_choice_spec_names_the_option_transitions_and_the_default_rule() -> None
     assert cp.name == "more"
     assert cp.default == "moveOn"
     assert cp.location is not None and (cp.location.line, cp.location.column) == (5, 5)
-    assert cp.meta["place"] == "more"
-    assert cp.meta["default_rule"] == [("visitorAsked", "describeMore")]
-    assert cp.meta["once_places"] == {}
-    assert cp.meta["option_actions"] == {"moveOn": "nextExhibit", "describeMore": "describeMore", "stop": None}
+    assert cp.meta.place == "more"
+    assert [(str(r.guard), r.option) for r in cp.meta.default_rules] == [("visitorAsked", "describeMore")]
+    assert cp.meta.once_places == {}
+    assert cp.meta.option_actions == {"moveOn": "nextExhibit", "describeMore": "describeMore", "stop": None}
     labels = {name: plan.transitions[t].name for name, (t,) in cp.options.items()}
     assert labels == {"moveOn": "nextExhibit.start", "describeMore": "describeMore.start", "stop": "stop"}
     choice_place = plan.place_named("more").index
@@ -86,7 +86,7 @@ def test_cases_default_rule() -> None:
     )
     [cp] = plan.choice_points
     assert cp.default == "work"
-    assert cp.meta["default_rule"] == [("tired", "rest"), ("(and bored (not tired))", "play")]
+    assert [(str(r.guard), r.option) for r in cp.meta.default_rules] == [("tired", "rest"), ("(and bored (not tired))", "play")]
     assert sorted(cp.options, key=lambda n: cp.options[n]) == ["work", "play", "rest"]
 
 
@@ -125,7 +125,7 @@ def test_an_option_that_starts_with_a_branch_gets_its_own_option_transition() ->
     (t,) = cp.options["careful"]
     assert plan.transitions[t].name == "careful"
     assert shape(plan)[t] == ("careful", ("init",), ("p1",))  # the choice place was already `init`
-    assert cp.meta["option_actions"]["careful"] is None
+    assert cp.meta.option_actions["careful"] is None
 
 
 ONCE = """
@@ -147,11 +147,11 @@ steps:
 def test_once_options_consume_an_available_place_and_mark_a_done_place() -> None:
     plan = plan_of(ONCE)
     [cp] = plan.choice_points
-    assert cp.meta["once_places"] == {
+    assert cp.meta.once_places == {
         "room1": ("room1_available", "room1_done"),
         "room2": ("room2_available", "room2_done"),
     }
-    assert plan.meta["state"]["visited"] == {"room1": "room1_done", "room2": "room2_done"}
+    assert plan.meta.state.visited == {"room1": "room1_done", "room2": "room2_done"}
     (t1,) = cp.options["room1"]
     assert shape(plan)[t1] == ("visit1.start", ("hall", "room1_available"), ("visit1.exec", "room1_done"))
     initial = plan.net.initial
@@ -182,7 +182,7 @@ def test_once_is_plan_wide_per_option_name() -> None:
         """
     )
     first, second = plan.choice_points
-    assert first.meta["once_places"] == second.meta["once_places"]
+    assert first.meta.once_places == second.meta.once_places
     assert len([p for p in plan.places if p.name.endswith("_available")]) == 2
     events, result, _ = run(plan)
     assert events["1"] == [["start", "a"]] and events["4"] == [["start", "b"]] and result == "goal"
@@ -201,7 +201,7 @@ def test_otherwise_fires_only_when_every_once_option_is_used_up() -> None:
         """
     )
     [cp] = plan.choice_points
-    assert cp.meta["otherwise"] == "otherwise"
+    assert cp.meta.otherwise is True
     (t,) = cp.options["otherwise"]
     inhibitors = sorted(plan.places[p].name for p, _ in plan.net.inhibitors(t))
     assert inhibitors == ["room1_available", "room2_available"]
@@ -257,4 +257,4 @@ def test_goto_may_name_a_choice_point() -> None:
     (t,) = plan.choice_points[0].options["more"]
     end_of_a = [tr for tr in plan.transitions if tr.name == "a.end"][0]
     assert [plan.places[p].name for p, _ in plan.net.outputs(end_of_a.index)] == ["start_here"]
-    assert plan.choice_points[0].meta["place"] == "start_here"
+    assert plan.choice_points[0].meta.place == "start_here"

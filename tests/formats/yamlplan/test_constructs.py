@@ -3,6 +3,7 @@ behaves in a dry run (docs/semantics.md §6: actions take 2 steps unless told ot
 
 from __future__ import annotations
 
+from pnpy.core.plan_meta import StateSpec
 from tests.helpers.yamlplan import plan_of, run, shape
 
 
@@ -203,7 +204,7 @@ def test_labels_and_goto_make_loops_without_extra_hops() -> None:
         ("b.end", ("b.exec",), ("goal",)),
     ]
     top = plan.place_named("top")
-    assert top.label.names == ("top",) and top.action is None and plan.meta["labels"] == {"top": top.id}
+    assert top.label.names == ("top",) and top.action is None and plan.meta.labels == {"top": top.id}
     events, _, _ = run(plan, conditions={"again": [(5, 5)]})
     assert events["2"] == [["start", "a"]] and events["6"] == [["start", "a"]] and events["10"] == [["start", "b"]]
 
@@ -281,7 +282,7 @@ def test_named_outcomes_share_one_place_each() -> None:
     )
     outcomes = {p.name: p.outcome for p in plan.places if p.outcome}
     assert outcomes == {"abandoned fail": "abandoned", "stopped fail": "stopped", "ended goal": "ended"}
-    assert plan.meta["outcomes"] == {"goal": ["ended"], "fail": ["stopped", "abandoned"]}
+    assert plan.meta.outcomes == {"goal": ["ended"], "fail": ["stopped", "abandoned"]}
     assert run(plan)[1:] == ("goal", "ended")
     assert run(plan, conditions={"left": [(2, 2)]})[1:] == ("fail", "abandoned")
     assert run(plan, conditions={"stop": [(2, 2)]})[1:] == ("fail", "stopped")
@@ -413,9 +414,9 @@ def test_plan_name_description_and_conditions_go_to_meta() -> None:
     )
     assert plan.name == "greeter"
     assert plan.source == "some/dir/greeter.v2.yaml"
-    assert plan.meta["description"] == "Greets whoever comes."
-    assert plan.meta["conditions"] == ["person"]
-    assert plan.meta["state"] == {"places": {"waiting": "waiting"}, "conditions": ["person"], "visited": {}}
+    assert plan.meta.description == "Greets whoever comes."
+    assert plan.meta.conditions == ["person"]
+    assert plan.meta.state == StateSpec(places={"waiting": "waiting"}, conditions=["person"], visited={})
     assert plan_of("steps: [a]", "dir/tour.v2.yaml").name == "tour"
 
 

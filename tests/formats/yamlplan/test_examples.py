@@ -130,16 +130,16 @@ def test_one_tour_definition_gives_the_four_tours() -> None:
         n = TOURS[plan.name]
         gotos = [a for a in plan.actions if a.startswith("gotoExhibit_")]
         assert gotos == [f"gotoExhibit_{k}" for k in range(1, n + 1)]
-        assert plan.meta["instance"] == plan.name
-        assert plan.meta["parameters"] == {"exhibits": list(range(1, n + 1))}
+        assert plan.meta.instance == plan.name
+        assert plan.meta.parameters == {"exhibits": list(range(1, n + 1))}
         assert [cp.name for cp in plan.choice_points] == ["start", "firstExhibit", "afterExhibit", "afterMore"]
-        visited = plan.meta["state"]["visited"]
+        visited = plan.meta.state.visited
         assert visited == {"describeTour": "describeTour_done", **{g: f"{g}_done" for g in gotos}}
 
 
 def _successors(plan: Any) -> dict[str, list[str]]:
     """Per choice point, the actions its options start (the paper's Table I rows)."""
-    return {cp.name: [cp.meta["option_actions"][o] for o in cp.options] for cp in plan.choice_points}
+    return {cp.name: [cp.meta.option_actions[o] for o in cp.options] for cp in plan.choice_points}
 
 
 def test_loading_the_template_file_alone_asks_for_an_instance() -> None:
@@ -163,9 +163,9 @@ def test_the_tour_choice_points_are_table_one() -> None:
         "afterMore": gotos + ["endTour"],
     }
     start, first, after, more = death.choice_points
-    assert start.default == "describeTour" and set(start.meta["once_places"]) == {"describeTour"}
-    assert set(after.meta["once_places"]) == set(gotos)
-    assert after.meta["default_rule"] == [("visitorAsked", "describeMoreExhibit")]
+    assert start.default == "describeTour" and set(start.meta.once_places) == {"describeTour"}
+    assert set(after.meta.once_places) == set(gotos)
+    assert [(str(r.guard), r.option) for r in after.meta.default_rules] == [("visitorAsked", "describeMoreExhibit")]
     assert death.place_named("gotoExhibit_3.exec").params == {"exhibit": 3}
 
 

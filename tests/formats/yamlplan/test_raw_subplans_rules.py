@@ -135,7 +135,7 @@ def test_a_subplan_file_elsewhere_is_recorded_in_meta(tmp_path: Path) -> None:
     write(tmp_path, "common/fetch_all.yaml", "steps: [grab]\n")
     parent = write(tmp_path, "main.yaml", "steps:\n  - subplan: fetch\n    file: common/fetch_all.yaml\n")
     plan = read_yaml_plan(parent.read_bytes(), str(parent))
-    assert plan.meta["subplan_files"] == {"fetch": "common/fetch_all.yaml"}
+    assert plan.meta.subplan_files == {"fetch": "common/fetch_all.yaml"}
     assert plan.actions == ["fetch"]
 
 

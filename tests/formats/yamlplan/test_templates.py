@@ -32,8 +32,8 @@ def test_one_definition_gives_one_plan_per_instance_with_its_own_items() -> None
     assert (short.name, long.name) == ("short", "long")
     assert short.actions == ["show_a", "show_b", "bye_short"]
     assert long.actions == ["show_a", "show_b", "show_c", "bye_long"]
-    assert short.meta["instance"] == "short"
-    assert long.meta["parameters"] == {"items": ["a", "b", "c"]}
+    assert short.meta.instance == "short"
+    assert long.meta.parameters == {"items": ["a", "b", "c"]}
     assert run(long, 40)[1] == "goal"
 
 
@@ -79,7 +79,7 @@ def test_parameters_with_defaults_and_no_instances_make_a_plain_plan() -> None:
         """,
         "p.yaml",
     )
-    assert plan.name == "p" and plan.actions == ["goto_hall"] and "instance" not in plan.meta
+    assert plan.name == "p" and plan.actions == ["goto_hall"] and plan.meta.instance is None
 
 
 def test_data_and_instances_files_beside_the_plan(tmp_path: Path) -> None:
@@ -151,7 +151,7 @@ def test_for_each_in_options_and_parallel_branches() -> None:
     assert shape(plan)[0] == ("fork", ("init",), ("p1", "p2"))
     [cp] = plan.choice_points
     assert list(cp.options) == ["go_r1", "go_r2"]
-    assert cp.meta["option_actions"] == {"go_r1": "goto_r1", "go_r2": "goto_r2"}
+    assert cp.meta.option_actions == {"go_r1": "goto_r1", "go_r2": "goto_r2"}
 
 
 def test_use_splices_a_fragment_with_extra_variables() -> None:
