@@ -8,12 +8,14 @@ executor a choice policy (`session.policy`) and an observer (`session.tracker`):
   action as `previous`, the engagement level the engagement monitor recorded for it), and the
   step (h, s, a, r, s') is handed to the agent and the episode store once the next step starts
   or the episode ends (so the terminal outcome is known);
-- the policy answers the executor's conflicts: candidates that lead to learnable actions are
-  mapped to C_s and chosen by the current policy (`static`, `ucbvi`, `greedy`, `random`); any
+- the policy (`session.policy`, an object of pnpy.learning.policies: `StaticPolicy`,
+  `UcbviPolicy`, `GreedyPolicy`, `RandomPolicy`, `ExternalPolicy`) is the executor's choice
+  policy: candidates that lead to learnable actions are mapped to C_s and chosen by it; any
   other conflict (an interrupt racing an end) keeps document order.
 
-The policy can be switched at any moment (`session.policy_name = "greedy"`); each recorded
-step says which policy chose it.
+The policy can be switched at any moment by assigning another one (`session.policy =
+GreedyPolicy()`, or by name: `session.policy_name = "greedy"`); each recorded step says which
+policy chose it.
 """
 
 from __future__ import annotations
@@ -25,10 +27,33 @@ from typing import Any, Callable, Protocol
 from pnpy.core.choice_defaults import PlanDefaults, StaticChoice, choice_point_of, static_default
 from pnpy.core.executor import ActionEvent, Choice, Executor, PlanEnded, TransitionFired
 from pnpy.learning.mdp import NO_TERMINAL, Deployment, MdpState
+from pnpy.learning.policies import (
+    ExternalPolicy,
+    GreedyPolicy,
+    RandomPolicy,
+    SessionPolicy,
+    StaticPolicy,
+    UcbviPolicy,
+    policy_named,
+)
 from pnpy.learning.ucbvi import UCBVI
 from pnpy.settings import POLICIES, LearnerConfig
 
-__all__ = ["POLICIES", "LearningSession", "MonitorRecords", "PlanDefaults", "StaticChoice", "state_from_key", "static_default"]
+__all__ = [
+    "POLICIES",
+    "ExternalPolicy",
+    "GreedyPolicy",
+    "LearningSession",
+    "MonitorRecords",
+    "PlanDefaults",
+    "RandomPolicy",
+    "SessionPolicy",
+    "StaticChoice",
+    "StaticPolicy",
+    "UcbviPolicy",
+    "state_from_key",
+    "static_default",
+]
 
 LEVEL_BINS = {"LOW": (0.0, 1 / 3), "MEDIUM": (1 / 3, 2 / 3), "HIGH": (2 / 3, 1.0)}
 
@@ -73,7 +98,7 @@ class LearningSession:
         self,
         deployment: Deployment,
         agent: UCBVI | None = None,
-        policy: str = "static",
+        policy: str | SessionPolicy = "static",
         seed: int = 0,
         reward: str = "bin",
         store=None,
@@ -85,9 +110,9 @@ class LearningSession:
     ) -> None:
         """`learner` configures the agent (default: `LearnerConfig()`); `sigma` and
         `optimistic_init`, when given, override its fields. Build the deployment with the same
-        configuration's `deployment_options()`."""
-        if policy not in POLICIES:
-            raise ValueError(f"unknown policy {policy!r}; choose one of {', '.join(POLICIES)}")
+        configuration's `deployment_options()`. `policy` is a built-in policy's name or a
+        policy object (pnpy.learning.policies)."""
+        chosen = policy_named(policy) if isinstance(policy, str) else policy
         if reward not in ("bin", "mean"):
             raise ValueError("reward must be 'bin' (U(bin) of the level, as the paper) or 'mean' (observed)")
         self.deployment = deployment
@@ -112,17 +137,43 @@ class LearningSession:
             greedy_pessimism=cfg.greedy_pessimism,
             optimism=cfg.optimism,
         )
-        self.policy_name = policy
+        self._episode: _Episode | None = None
+        self._policy: SessionPolicy = chosen.bind(self)
         self.reward_mode = reward
         self.rng = random.Random(seed + 1)
         self.store = store
         self.engagement = engagement
         self.static = StaticChoice(default_of)
-        self._episode: _Episode | None = None
+        self.last_episode: _Episode | None = None
+        """The episode in progress, else the last one run (kept after `end_episode`)."""
         self.completed: list[list[Step]] = []
         self.keep_history = False
         self.learn = True
         """Whether steps are given to the agent (off: record only, e.g. a static phase)."""
+
+    # -- the policy -----------------------------------------------------------------------
+
+    @property
+    def policy(self) -> SessionPolicy:
+        """The policy in force: the executor's choice policy during an episode."""
+        return self._policy
+
+    @policy.setter
+    def policy(self, policy: SessionPolicy) -> None:
+        self._policy = policy.bind(self)
+        if self._episode is not None:
+            self._episode.executor.policy = policy  # from the next conflict on
+
+    @property
+    def policy_name(self) -> str:
+        """The name of the policy in force; setting a built-in name switches to a new policy
+        of that kind (ValueError for an unknown name)."""
+        return self._policy.name
+
+    @policy_name.setter
+    def policy_name(self, name: str) -> None:
+        if name != self._policy.name:
+            self.policy = policy_named(name)
 
     # -- episodes -------------------------------------------------------------------------
 
@@ -142,13 +193,13 @@ class LearningSession:
         """
         if executor.plan.name not in self.deployment.plans:
             raise ValueError(f"plan {executor.plan.name!r} is not part of this deployment")
-        executor.policy = _SessionPolicy(self, executor)
+        executor.policy = self._policy
         # First in line: the last step is written before other observers close the episode.
         executor.observers.insert(0, _SessionTracker(self))
         owns = episode_id is None and self.store is not None
         if owns:
             episode_id = self.store.begin_episode(executor.plan.name, self.policy_name, t)
-        self._episode = _Episode(self, executor, episode_id, owns)
+        self._episode = self.last_episode = _Episode(self, executor, episode_id, owns)
         self._episode.clock = clock or (lambda: t)
 
     def end_episode(self, t: float = 0.0) -> list[Step]:
@@ -157,7 +208,7 @@ class LearningSession:
         if ep is None:
             return []
         ep.finish(t)
-        if self.policy_name == "ucbvi" and self.learn:
+        if self._policy.learns and self.learn:
             self.agent.end_episode()
         self._episode = None
         if self.keep_history:
@@ -177,12 +228,16 @@ class LearningSession:
         return self.rng.uniform(lo, hi)
 
     def pick(self, h: int, s: int, allowed: list[int]) -> int:
-        name = self.policy_name
-        if name == "random" or h >= self.deployment.horizon:
-            return self.rng.choice(allowed)
-        if name == "greedy":
-            return self.agent.greedy(h, s, allowed)
-        return self.agent.act(h, s, allowed)
+        """The policy in force's choice at stage `h` in encoded state `s` among `allowed` (C_s)."""
+        return self._policy.pick(h, s, allowed)
+
+    def learner_decides(self, choice: Choice) -> bool:
+        """Whether the conflict belongs to a choice point the learner owns (`learning: choices:`)."""
+        owned = self.deployment.learned_choices.get(choice.executor.plan.name)
+        if owned is None:
+            return True
+        cp = choice_point_of(choice)
+        return cp is None or cp.name in owned
 
     def tell_agent(self, state: MdpState) -> None:
         """Give the agent what the nets say of a state: C_s, and (`LearnerConfig.net_bounds`)
@@ -220,15 +275,6 @@ class LearningSession:
 
 state_from_key = MdpState.from_key
 """Inverse of `MdpState.key()` (the store's string form)."""
-
-
-def _learner_decides(deployment: Deployment, choice: Choice) -> bool:
-    """Whether the conflict belongs to a choice point the learner owns (`learning: choices:`)."""
-    owned = deployment.learned_choices.get(choice.executor.plan.name)
-    if owned is None:
-        return True
-    cp = choice_point_of(choice)
-    return cp is None or cp.name in owned
 
 
 class _Episode:
@@ -283,6 +329,10 @@ class _Episode:
         """The state's feature bits now: the marking's feature places and the feature conditions."""
         ex = self.executor
         return self.session.deployment.flags(self.plan, ex.marking, ex.conditions.value, self.last)
+
+    def resolve_open(self) -> None:
+        """Read the open step's next state and reward now (a choice is made in that state)."""
+        self._resolve_next(NO_TERMINAL)
 
     def _resolve_next(self, terminal: str) -> None:
         """Fill in the open step's next state and reward (the monitor has closed its record)."""
@@ -384,45 +434,3 @@ class _SessionTracker:
             ep.action_started(event.place, event.action)
         elif event.kind in ("end", "interrupt", "fail"):
             ep.action_ended(event.place, event.action)
-
-
-class _SessionPolicy:
-    """The executor's choice policy while a session is attached."""
-
-    def __init__(self, session: LearningSession, executor: Executor) -> None:
-        self.session = session
-        self.executor = executor
-
-    @property
-    def name(self) -> str:
-        return self.session.policy_name
-
-    def choose(self, choice: Choice) -> int:
-        session = self.session
-        ep = session.episode
-        dep = session.deployment
-        graph = dep.graphs[choice.executor.plan.name]
-        action_of: dict[int, str] = {}
-        net = choice.executor.plan.net
-        marking = choice.executor.marking
-        for t in choice.candidates:
-            a = graph.start_of.get(t)
-            if a is None:
-                after = graph.next_from(net.fire(marking, t))
-                a = next(iter(after)) if len(after) == 1 else None
-            if a is None:
-                return session.static.choose(choice)
-            action_of[t] = a
-        if session.policy_name == "static" or ep is None or not _learner_decides(dep, choice):
-            return session.static.choose(choice)
-        if ep.open is not None:
-            ep._resolve_next(NO_TERMINAL)
-        state = ep.open.next_state if ep.open is not None and ep.open.next_state is not None else ep.state
-        allowed = sorted({dep.action_id[a] for a in action_of.values()})
-        if session.learn:
-            session.tell_agent(state)  # C_s and the bounds before the first choice in a new state
-        a = session.pick(ep.h, dep.encode(state), allowed)
-        for t in choice.candidates:
-            if dep.action_id[action_of[t]] == a:
-                return t
-        return choice.candidates[0]

@@ -40,8 +40,8 @@ try:
 except ImportError as exc:  # pragma: no cover - depends on the installed extras
     raise ImportError("pnpy.museum.gym_env needs gymnasium: pip install 'pnpy[gym]'") from exc
 
-from pnpy.core.executor import Executor
 from pnpy.learning.mdp import LEVELS, Deployment, MdpState
+from pnpy.learning.policies import ExternalPolicy
 from pnpy.learning.session import LearningSession, Step
 from pnpy.runtime.runner import INTERRUPTED, STEP_LIMIT, TIME_LIMIT
 
@@ -160,28 +160,6 @@ class _Holder:
             thread.stop()
 
 
-class _EnvSession(LearningSession):
-    """A learning session whose real choices come from the env's caller (policy name ``gym``)."""
-
-    def __init__(self, deployment: Deployment, reward: str, decide: Callable[[Decision], int]) -> None:
-        super().__init__(deployment, policy="random", reward=reward)
-        self.policy_name = "gym"  # recorded with each step; not a built-in policy
-        self.learn = False  # the session's own agent stays out of it
-        self._decide = decide
-        self.current: Any = None
-        """The episode being run (its steps carry the rewards), kept after it ended."""
-
-    def begin_episode(self, executor: Executor, t: float = 0.0, episode_id: Any = None, clock: Any = None) -> None:
-        super().begin_episode(executor, t, episode_id, clock)
-        self.current = self.episode
-
-    def pick(self, h: int, s: int, allowed: list[int]) -> int:
-        """A forced choice is taken at once; a real one is the env caller's action."""
-        if len(allowed) == 1:
-            return allowed[0]
-        return self._decide(Decision(h, s, tuple(sorted(allowed))))
-
-
 class PlanEnv(gym.Env):
     """A deployment's episodes as a gymnasium environment (see the module docstring).
 
@@ -219,7 +197,12 @@ class PlanEnv(gym.Env):
         self._default_seed = seed
         self._holder = _Holder()
         self._finalizer = weakref.finalize(self, self._holder.stop)
-        self._session = _EnvSession(deployment, reward, self._holder.decide)
+        holder = self._holder
+        # The env's caller decides the real choices (each step records policy `gym`); the
+        # session's own agent stays out of it.
+        policy = ExternalPolicy(lambda h, s, allowed: holder.decide(Decision(h, s, allowed)), name="gym")
+        self._session = LearningSession(deployment, policy=policy, reward=reward)
+        self._session.learn = False
         self.action_space = spaces.Discrete(deployment.n_actions)
         if observation == "discrete":
             self.observation_space: spaces.Space = spaces.Discrete(deployment.n_states)
@@ -245,7 +228,7 @@ class PlanEnv(gym.Env):
             rng = random.Random(episode_seed)
             session = self._session
             session.rng = random.Random(rng.getrandbits(64))  # the rewards drawn in U(bin)
-            session.current = None
+            session.last_episode = None
             run, opts = self._run_episode, dict(options or {})
             thread = _EpisodeThread(lambda: run(session, rng, opts), self._save_context)
             self._holder.thread = thread
@@ -289,7 +272,7 @@ class PlanEnv(gym.Env):
             self._decision = payload
             return self._observation(payload.state), reward, False, False, self._info(payload)
         self._holder.stop()
-        ep = self._session.current
+        ep = self._session.last_episode
         outcome = ep.executor.outcome if ep is not None else None
         state = self._final_state()
         info: dict[str, Any] = {
@@ -319,7 +302,7 @@ class PlanEnv(gym.Env):
     @property
     def episode_steps(self) -> list[Step]:
         """The MDP steps (h, s, a, r, s') of the current or last episode, as the session made them."""
-        ep = self._session.current
+        ep = self._session.last_episode
         return list(ep.steps) if ep is not None else []
 
     # -- helpers
@@ -352,7 +335,7 @@ class PlanEnv(gym.Env):
 
     def _collect_reward(self) -> float:
         """Rewards of the episode's steps since the last collection (all resolved at a handover)."""
-        ep = self._session.current
+        ep = self._session.last_episode
         if ep is None:
             return 0.0
         steps = ep.steps[self._counted :]
@@ -360,7 +343,7 @@ class PlanEnv(gym.Env):
         return float(sum(s.reward for s in steps))
 
     def _final_state(self) -> MdpState:
-        ep = self._session.current
+        ep = self._session.last_episode
         if ep is None:
             dep = self.deployment
             return MdpState(dep.plan_names[0], (0,) * dep.n_flags, dep.initial_previous, dep.initial_level)
