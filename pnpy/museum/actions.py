@@ -1,23 +1,31 @@
 """Simulated museum actions (Table I): each takes its nominal time on the run's clock.
 
 Durations come from the exhibit map (walking distance at the robot's speed, speech length at
-the voice's rate); the visitor's reaction comes from the tour's `MuseumWorld`. The classes
-read the world of the tour being simulated (`use_world(world)`, which `sim.py` calls before
-every tour: tours are simulated one after the other).
+the voice's rate); the visitor's reaction comes from the tour's `MuseumWorld`. Each action
+reads the world of its own run from the run's knowledge base, a `TourKnowledge` (`ctx.kb.world`,
+set by `sim.py` for every tour), so runs in several threads or environments never share one.
 """
 
 from __future__ import annotations
 
-from typing import ClassVar
+from typing import Any
 
 from pnpy.museum.world import Happening, MuseumWorld
 from pnpy.runtime.actions import Action, Param
+from pnpy.runtime.knowledge.kb import KnowledgeBase
+
+
+class TourKnowledge(KnowledgeBase):
+    """The knowledge base of one simulated tour: the run's fluents and the tour's world."""
+
+    def __init__(self, *args: Any, world: MuseumWorld | None = None, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self.world = world
 
 
 class MuseumAction(Action):
     """Runs for the nominal duration the world gives, reporting visitor events as they come."""
 
-    world: ClassVar[MuseumWorld | None] = None
     timeout = 900.0
 
     def on_start(self) -> None:
@@ -33,9 +41,12 @@ class MuseumAction(Action):
             self.succeed()
 
     def _world(self) -> MuseumWorld:
-        world = type(self).world
-        if world is None:
-            raise RuntimeError(f"{type(self).__name__} has no museum world to act in (see use_world)")
+        world = getattr(self.ctx.kb, "world", None)
+        if not isinstance(world, MuseumWorld):
+            raise RuntimeError(
+                f"{type(self).__name__} has no museum world to act in: run it with a TourKnowledge"
+                " knowledge base whose world is set (pnpy.museum.sim does)"
+            )
         return world
 
 
@@ -65,7 +76,3 @@ class DescribeMoreExhibit(MuseumAction):
 class EndTour(MuseumAction):
     """Say goodbye."""
 
-
-def use_world(world: MuseumWorld | None) -> None:
-    """Make every simulated action read `world` (the tour about to be simulated)."""
-    MuseumAction.world = world

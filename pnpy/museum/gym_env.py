@@ -387,14 +387,6 @@ class _MuseumTours:
         return self.sim.run_tour(plan, float(options.get("t0", self.t0)))
 
 
-def _keep_museum_world() -> Callable[[], None]:
-    """Save the simulated actions' current world; the returned function puts it back."""
-    from pnpy.museum.actions import MuseumAction, use_world
-
-    world = MuseumAction.world
-    return lambda: use_world(world)
-
-
 class MuseumEnv(PlanEnv):
     """The paper's museum: tours of `plans` (default plans/museum/tour.yaml) with simulated visitors.
 
@@ -435,7 +427,7 @@ class MuseumEnv(PlanEnv):
         if unknown:
             raise ValueError(f"unknown tours {unknown}; the deployment has {', '.join(deployment.plan_names)}")
         self._tours = _MuseumTours(None, tours, 0.0)
-        super().__init__(deployment, self._tours, reward, horizon, observation, _keep_museum_world, seed)
+        super().__init__(deployment, self._tours, reward, horizon, observation, None, seed)
         self._tours.sim = TourSimulator(self._session, load_exhibits(exhibits), model, max_seconds=max_seconds)
 
 

@@ -18,12 +18,11 @@ from pathlib import Path
 
 from pnpy.core.clock import VirtualClock
 from pnpy.learning.session import LearningSession, MonitorRecords
-from pnpy.museum.actions import use_world
+from pnpy.museum.actions import TourKnowledge
 from pnpy.museum.exhibits import ExhibitMap
 from pnpy.museum.visitor import VisitorModel
 from pnpy.museum.world import MuseumWorld
 from pnpy.runtime.actions.bindings import Bindings, load_bindings
-from pnpy.runtime.knowledge.kb import KnowledgeBase
 from pnpy.runtime.monitors.engagement import EngagementMonitor
 from pnpy.runtime.monitors.recorder import EpisodeRecorder
 from pnpy.runtime.runner import Runner
@@ -74,9 +73,8 @@ class TourSimulator:
         plan = self.session.deployment.plans[plan_name]
         clock = VirtualClock(dt=self.dt, start=t0)
         world = MuseumWorld(self.exhibits, self.model, plan_name, self.rng, t0)
-        kb = KnowledgeBase(clock, fluents={name: False for name in FLUENTS})
+        kb = TourKnowledge(clock, fluents={name: False for name in FLUENTS}, world=world)
         world.kb = kb
-        use_world(world)
         monitor = EngagementMonitor(world.source, clock)
         observers: list[Any] = [monitor]
         recorder = None
@@ -90,7 +88,6 @@ class TourSimulator:
             result = runner.run(max_seconds=self.max_seconds)
         finally:
             steps = self.session.end_episode(clock.now())
-            use_world(None)
         means = [r.mean for r in monitor.records if r.mean is not None]
         visited = sum(1 for s in steps if s.action == "describeExhibit")
         return TourResult(
