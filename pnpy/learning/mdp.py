@@ -55,7 +55,7 @@ class MdpState:
         return f"{self.plan}|{bits}|{self.previous}|{self.level}|{self.terminal}"
 
     @classmethod
-    def from_key(cls, key: str) -> "MdpState":
+    def from_key(cls, key: str) -> MdpState:
         """The state of a stored form (inverse of `key()`); ValueError if it is not one."""
         parts = key.split("|")
         if len(parts) != 5:
@@ -63,7 +63,7 @@ class MdpState:
         plan, bits, prev, level, term = parts
         return cls(plan, tuple(int(b) for b in bits), prev, level, term)
 
-    def ended(self, terminal: str) -> "MdpState":
+    def ended(self, terminal: str) -> MdpState:
         """This state with the run's terminal outcome."""
         return replace(self, terminal=terminal)
 

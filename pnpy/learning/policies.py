@@ -25,7 +25,8 @@ From stage h >= H on (beyond the horizon), the built-in learning policies choose
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Callable
+from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 from pnpy.core.executor import Choice
 from pnpy.settings import POLICIES
@@ -56,7 +57,7 @@ class SessionPolicy:
     def __init__(self) -> None:
         self.session: LearningSession | None = None
 
-    def bind(self, session: "LearningSession") -> "SessionPolicy":
+    def bind(self, session: LearningSession) -> SessionPolicy:
         """Attach to `session` (done by the session when the policy is assigned); returns self."""
         if self.session is not None and self.session is not session:
             raise ValueError(f"policy {self.name!r} already belongs to another learning session")
@@ -99,7 +100,7 @@ class SessionPolicy:
                 return t
         return choice.candidates[0]
 
-    def _bound(self) -> "LearningSession":
+    def _bound(self) -> LearningSession:
         assert self.session is not None, "a policy picks only once bound to a session"
         return self.session
 
@@ -126,7 +127,7 @@ class _AgentPolicy(SessionPolicy):
             return session.rng.choice(allowed)
         return self._agent_pick(session, h, s, allowed)
 
-    def _agent_pick(self, session: "LearningSession", h: int, s: int, allowed: list[int]) -> int:
+    def _agent_pick(self, session: LearningSession, h: int, s: int, allowed: list[int]) -> int:
         raise NotImplementedError
 
 
@@ -136,7 +137,7 @@ class UcbviPolicy(_AgentPolicy):
     name = "ucbvi"
     learns = True
 
-    def _agent_pick(self, session: "LearningSession", h: int, s: int, allowed: list[int]) -> int:
+    def _agent_pick(self, session: LearningSession, h: int, s: int, allowed: list[int]) -> int:
         return session.agent.act(h, s, allowed)
 
 
@@ -145,7 +146,7 @@ class GreedyPolicy(_AgentPolicy):
 
     name = "greedy"
 
-    def _agent_pick(self, session: "LearningSession", h: int, s: int, allowed: list[int]) -> int:
+    def _agent_pick(self, session: LearningSession, h: int, s: int, allowed: list[int]) -> int:
         return session.agent.greedy(h, s, allowed)
 
 
@@ -154,7 +155,7 @@ class RandomPolicy(_AgentPolicy):
 
     name = "random"
 
-    def _agent_pick(self, session: "LearningSession", h: int, s: int, allowed: list[int]) -> int:
+    def _agent_pick(self, session: LearningSession, h: int, s: int, allowed: list[int]) -> int:
         return session.rng.choice(allowed)
 
 

@@ -42,7 +42,7 @@ class MuseumAction(Action):
 
     def _world(self) -> MuseumWorld:
         world = getattr(self.ctx.kb, "world", None)
-        if not isinstance(world, MuseumWorld):
+        if world is None:
             raise RuntimeError(
                 f"{type(self).__name__} has no museum world to act in: run it with a TourKnowledge"
                 " knowledge base whose world is set (pnpy.museum.sim does)"
