@@ -94,9 +94,9 @@ class SessionPolicy:
         allowed = sorted({dep.action_id[a] for a in action_of.values()})
         if session.learn:
             session.tell_agent(state)  # C_s and the bounds before the first choice in a new state
-        a = session.pick(ep.h, dep.encode(state), allowed)
+        picked = session.pick(ep.h, dep.encode(state), allowed)
         for t in choice.candidates:
-            if dep.action_id[action_of[t]] == a:
+            if dep.action_id[action_of[t]] == picked:
                 return t
         return choice.candidates[0]
 
