@@ -24,7 +24,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def cmd_space(args: argparse.Namespace) -> int:
-    from pnpy.learning.mdp import LEVELS, load_deployment
+    from pnpy.core.levels import LEVELS
+    from pnpy.learning.mdp import load_deployment
 
     dep = load_deployment(args.plans, horizon_override=args.horizon)
     table = dep.successor_table()

@@ -9,6 +9,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
+from pnpy.core.levels import HIGH, LEVEL_BINS, LOW, MEDIUM
 from pnpy.engagement.base import EngagementSample
 from pnpy.engagement.errors import EngagementError
 
@@ -33,11 +34,9 @@ def plot_samples(samples: Sequence[EngagementSample], out: str | Path, title: st
     figure = Figure(figsize=(8, 3), dpi=100)
     FigureCanvasAgg(figure)
     ax = figure.add_subplot(1, 1, 1)
-    for low, high, colour, label in (
-        (0, 1 / 3, "#f4cccc", "LOW"),
-        (1 / 3, 2 / 3, "#cfe2f3", "MEDIUM"),
-        (2 / 3, 1, "#d9ead3", "HIGH"),
-    ):
+    colours = {LOW: "#f4cccc", MEDIUM: "#cfe2f3", HIGH: "#d9ead3"}
+    for label, (low, high) in LEVEL_BINS.items():
+        colour = colours[label]
         ax.axhspan(low, high, color=colour, alpha=0.6, lw=0)
         ax.text(
             1.005,

@@ -22,9 +22,9 @@ from dataclasses import dataclass
 from typing import Callable, Iterable, Sequence
 
 from pnpy.learning.space import ActionGraph, action_graph, horizon, option_starts, return_bounds, successor_table
+from pnpy.core.levels import LEVELS
 from pnpy.core.plan import Plan
 
-LEVELS = ("LOW", "MEDIUM", "HIGH")
 NO_TERMINAL = "none"
 
 ConditionValue = Callable[[str], "bool | None"]

@@ -24,14 +24,12 @@ from typing import Any, Callable, Protocol
 
 from pnpy.core.choice_defaults import PlanDefaults, StaticChoice, choice_point_of, static_default
 from pnpy.core.executor import ActionEvent, Choice, Executor, PlanEnded, TransitionFired
+from pnpy.core.levels import LEVEL_BINS
 from pnpy.learning.mdp import NO_TERMINAL, Deployment, MdpState
 from pnpy.learning.ucbvi import UCBVI
 from pnpy.settings import POLICIES, LearnerConfig
 
 __all__ = ["POLICIES", "LearningSession", "MonitorRecords", "PlanDefaults", "StaticChoice", "state_from_key", "static_default"]
-
-LEVEL_BINS = {"LOW": (0.0, 1 / 3), "MEDIUM": (1 / 3, 2 / 3), "HIGH": (2 / 3, 1.0)}
-
 
 class EngagementRecords(Protocol):
     """What the session needs of the engagement monitor: the record of an ended action."""

@@ -29,9 +29,10 @@ from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 
 from pnpy.core.diagnostics import PlanError
+from pnpy.core.levels import HIGH, LEVELS, LOW, MEDIUM, level_of
 from pnpy.museum.exhibits import ExhibitMap, load_exhibits
 from pnpy.museum.trace import TourTrace
-from pnpy.museum.visitor import DEFAULT_MODEL, LEVELS, VisitorModel, level_of, visitor_model_for_map
+from pnpy.museum.visitor import DEFAULT_MODEL, VisitorModel, visitor_model_for_map
 from pnpy.report.metrics import Share
 
 __all__ = [
@@ -60,10 +61,10 @@ _RULES: dict[str, Callable[[str | None, bool], bool]] = {
     "asked": lambda level, asked: asked,
     "always": lambda level, asked: True,
     "never": lambda level, asked: False,
-    "engaged": lambda level, asked: level in ("MEDIUM", "HIGH"),
-    "high": lambda level, asked: level == "HIGH",
-    "asked_or_high": lambda level, asked: asked or level == "HIGH",
-    "asked_and_engaged": lambda level, asked: asked and level in ("MEDIUM", "HIGH"),
+    "engaged": lambda level, asked: level in (MEDIUM, HIGH),
+    "high": lambda level, asked: level == HIGH,
+    "asked_or_high": lambda level, asked: asked or level == HIGH,
+    "asked_and_engaged": lambda level, asked: asked and level in (MEDIUM, HIGH),
 }
 MORE_RULES: tuple[str, ...] = tuple(_RULES)
 
@@ -329,8 +330,8 @@ def statistics(results: Sequence[SimTour]) -> CalibrationStats:
         engagement_mean=sum(all_means) / len(all_means) if all_means else float("nan"),
         continuation_by_stop=_tally((s.stop, s.continued) for s in stops),
         continuation=_tally(((s.stop, s.level), s.continued) for s in stops if s.level is not None),
-        first_low=_tally((0, s.continued) for s in first if s.level == "LOW").get(0, Share(0, 0)),
-        first_other=_tally((0, s.continued) for s in first if s.level != "LOW").get(0, Share(0, 0)),
+        first_low=_tally((0, s.continued) for s in first if s.level == LOW).get(0, Share(0, 0)),
+        first_other=_tally((0, s.continued) for s in first if s.level != LOW).get(0, Share(0, 0)),
         dropout_by_level=_tally((s.level, not s.continued) for s in stops if s.level is not None),
         ask_more=_tally(((k, lv), a) for r in results for k, lv, a in r.asked if lv is not None),
         level_shares={lv: levels.count(lv) / max(1, len(levels)) for lv in LEVELS},

@@ -23,6 +23,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Protocol, runtime_checkable
 
+from pnpy.core.levels import LEVELS, level_of  # re-exported: the visitor model's levels
 from pnpy.museum.exhibits import ACTION_KINDS, ExhibitMap, action_kind, load_exhibits
 
 __all__ = [
@@ -47,14 +48,6 @@ __all__ = [
 ]
 
 DEFAULT_MODEL = "pnpy.museum.visitor:DefaultVisitorModel"
-LEVELS: tuple[str, ...] = ("LOW", "MEDIUM", "HIGH")
-
-
-def level_of(value: float) -> str:
-    """The paper's level of an engagement value: LOW (0, 1/3], MEDIUM (1/3, 2/3], HIGH (2/3, 1]."""
-    if value <= 1 / 3:
-        return "LOW"
-    return "MEDIUM" if value <= 2 / 3 else "HIGH"
 
 
 # ----------------------------------------------------------------------------- interface

@@ -10,9 +10,9 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
+from pnpy.core.levels import HIGH, LEVELS, LOW, MEDIUM
 from pnpy.learning.store import EpisodeStore
 from pnpy.report.metrics import (
-    LEVELS,
     Exploration,
     PhaseStats,
     ReportError,
@@ -29,7 +29,7 @@ from pnpy.report.metrics import (
 __all__ = ["format_table", "write_figures"]
 
 #: The paper's colours: red LOW, blue MEDIUM, green HIGH.
-LEVEL_COLOURS = {"LOW": "#d62728", "MEDIUM": "#1f77b4", "HIGH": "#2ca02c"}
+LEVEL_COLOURS = {LOW: "#d62728", MEDIUM: "#1f77b4", HIGH: "#2ca02c"}
 LEARNING_SHADE = "#cfe2f3"
 
 

@@ -31,10 +31,10 @@ import math
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 
+from pnpy.core.levels import LEVELS
 from pnpy.learning.store import ActionEngagement, EpisodeStore, Step
 
 __all__ = [
-    "LEVELS",
     "Exploration",
     "PhaseStats",
     "ReportError",
@@ -54,7 +54,6 @@ __all__ = [
     "weekly_series",
 ]
 
-LEVELS: tuple[str, ...] = ("LOW", "MEDIUM", "HIGH")
 STATIC_PHASES = frozenset({"static", "verification"})
 WEEK_SECONDS = 7 * 24 * 3600.0
 

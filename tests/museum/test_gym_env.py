@@ -19,7 +19,8 @@ from gymnasium.utils.env_checker import check_env  # noqa: E402
 from pnpy.core.executable import scripted_factory  # noqa: E402
 from pnpy.core.executor import Executor  # noqa: E402
 from pnpy.learning.mdp import load_deployment  # noqa: E402
-from pnpy.learning.session import LEVEL_BINS, LearningSession  # noqa: E402
+from pnpy.core.levels import LEVEL_BINS  # noqa: E402
+from pnpy.learning.session import LearningSession  # noqa: E402
 from pnpy.museum.gym_env import MuseumEnv, PlanEnv  # noqa: E402
 
 MUSEUM = ROOT / "plans" / "museum" / "tour.yaml"

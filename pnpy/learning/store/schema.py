@@ -16,12 +16,12 @@ import sqlite3
 from dataclasses import dataclass
 from typing import Callable
 
+from pnpy.core.levels import LEVELS  # the levels ``action_engagement.level`` may hold (or NULL)
+
 #: ``PRAGMA application_id`` of a pnpy episode store ("pnpy" in ASCII), so an
 #: unrelated SQLite database is recognised and refused instead of "migrated".
 APPLICATION_ID: int = 0x706E7079
 
-#: Engagement levels that ``action_engagement.level`` may hold (or NULL).
-LEVELS: tuple[str, ...] = ("LOW", "MEDIUM", "HIGH")
 
 
 @dataclass(frozen=True)

@@ -27,6 +27,7 @@ from dataclasses import dataclass
 from typing import Any, Callable
 
 from pnpy.core.clock import Clock
+from pnpy.core.levels import HIGH, LOW, MEDIUM, level_of
 from pnpy.engagement.base import EngagementSample, EngagementSource
 from pnpy.runtime.monitors.events import (
     ActionEnded,
@@ -41,19 +42,7 @@ from pnpy.runtime.monitors.events import (
 
 __all__ = ["HIGH", "LOW", "MEDIUM", "EngagementMonitor", "EngagementRecord", "level_of"]
 
-LOW, MEDIUM, HIGH = "LOW", "MEDIUM", "HIGH"
 log = logging.getLogger("pnpy.monitors.engagement")
-
-
-def level_of(mean: float | None) -> str | None:
-    """The paper's discretisation: [0, 1/3] LOW, (1/3, 2/3] MEDIUM, (2/3, 1] HIGH; None stays None."""
-    if mean is None:
-        return None
-    if mean <= 1.0 / 3.0:
-        return LOW
-    if mean <= 2.0 / 3.0:
-        return MEDIUM
-    return HIGH
 
 
 @dataclass(frozen=True)
