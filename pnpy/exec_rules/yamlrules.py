@@ -18,11 +18,11 @@ See docs/execution-rules.md for the whole syntax.
 
 from __future__ import annotations
 
-import difflib
 from dataclasses import replace
 
 import yaml
 
+from pnpy.core.checks import closest
 from pnpy.core.diagnostics import Location, PlanError
 from pnpy.core.guards import TRUE, Guard
 from pnpy.exec_rules.er_format import parse_condition, parse_recovery
@@ -54,10 +54,10 @@ def _error(message: str, node: yaml.Node, source: str) -> PlanError:
     return PlanError(message, node_location(node, source))
 
 
-def _did_you_mean(key: str, allowed: tuple[str, ...]) -> str:
-    close = difflib.get_close_matches(key, allowed, n=1)
-    hint = f"; did you mean {close[0]!r}?" if close else f"; expected one of {', '.join(allowed)}"
-    return hint
+def _suggest(key: str, allowed: tuple[str, ...]) -> str:
+    """`; did you mean 'x'?` for the closest allowed key, else the list of them."""
+    close = closest(key, allowed)
+    return f"; did you mean {close!r}?" if close is not None else f"; expected one of {', '.join(allowed)}"
 
 
 def _scalar(node: yaml.Node, source: str, what: str) -> str:
@@ -107,7 +107,7 @@ def parse_rules_yaml(data: bytes, source: str) -> list[Rule]:
     for key_node, value in root.value:
         key = _scalar(key_node, source, "a key")
         if key not in FILE_KEYS:
-            raise _error(f"unknown key {key!r} in a rules file{_did_you_mean(key, FILE_KEYS)}", key_node, source)
+            raise _error(f"unknown key {key!r} in a rules file{_suggest(key, FILE_KEYS)}", key_node, source)
         rules.extend(parse_rules_node(value, source))
     return rules
 
@@ -120,7 +120,7 @@ def parse_rule_node(node: yaml.Node, source: str) -> Rule:
     for key_node, value in node.value:
         key = _scalar(key_node, source, "a key")
         if key not in RULE_KEYS:
-            raise _error(f"unknown rule key {key!r}{_did_you_mean(key, RULE_KEYS)}", key_node, source)
+            raise _error(f"unknown rule key {key!r}{_suggest(key, RULE_KEYS)}", key_node, source)
         if key in fields:
             raise _error(f"rule key {key!r} given twice", key_node, source)
         fields[key] = (key_node, value)
@@ -232,7 +232,7 @@ def _ending_mapping(node: yaml.MappingNode, source: str) -> Ending:
     key_node, value = node.value[0]
     key = _scalar(key_node, source, "an ending")
     if key not in _ENDING_KEYS:
-        raise _error(f"unknown ending {key!r}{_did_you_mean(key, tuple(_ENDING_KEYS))}", key_node, source)
+        raise _error(f"unknown ending {key!r}{_suggest(key, tuple(_ENDING_KEYS))}", key_node, source)
     arg = _scalar(value, source, f"{key}")
     try:
         if key == "goto":

@@ -7,13 +7,13 @@ boolean, because names and guards are words, not values.
 
 from __future__ import annotations
 
-import difflib
 from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any
 
 import yaml
 
+from pnpy.core.checks import did_you_mean  # re-exported for the compiler's modules
 from pnpy.core.diagnostics import Location, PlanError
 
 STR = "tag:yaml.org,2002:str"
@@ -32,12 +32,6 @@ def loc(node: yaml.Node) -> Location:
 def fail(message: str, node: yaml.Node) -> PlanError:
     """A PlanError located at `node` (to `raise`)."""
     return PlanError(message, loc(node))
-
-
-def did_you_mean(word: str, choices: Iterable[str]) -> str:
-    """` (did you mean 'x'?)` for the closest choice, or an empty string."""
-    close = difflib.get_close_matches(word, list(choices), n=1, cutoff=0.6)
-    return f" (did you mean {close[0]!r}?)" if close else ""
 
 
 def kind(node: yaml.Node) -> str:

@@ -9,9 +9,9 @@ from typing import Any
 
 from pnpy.core.diagnostics import Location
 from pnpy.ros.config.model import TEMPLATE_REF, FieldValue
-from pnpy.ros.config.values import PARAM_NAME, no_unknown
+from pnpy.ros.config.values import PARAM_NAME
 from pnpy.ros.interfaces import FieldInfo, InterfaceError, convert, resolve_field
-from pnpy.runtime.actions.bindings import BindingError
+from pnpy.runtime.actions.bindings import BindingError, no_unknown
 from pnpy.runtime.actions.located_yaml import Node
 from pnpy.runtime.actions.params import REQUIRED
 

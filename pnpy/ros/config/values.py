@@ -8,6 +8,7 @@ import math
 import re
 from typing import Any
 
+from pnpy.core.guards import ATOM_PATTERN
 from pnpy.ros.interfaces import InterfaceError, import_interface
 from pnpy.runtime.actions.bindings import BindingError
 from pnpy.runtime.actions.located_yaml import Node
@@ -15,17 +16,10 @@ from pnpy.runtime.actions.located_yaml import Node
 QOS_NAMES = ("default", "sensor", "latched")
 _ROS_NAME = re.compile(r"^~?/?[A-Za-z_][A-Za-z0-9_]*(?:/[A-Za-z_][A-Za-z0-9_]*)*$")
 PARAM_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
-ATOM = re.compile(r'^[A-Za-z][-@A-Za-z0-9._#{,}<>"+^/_]*$')
+ATOM = re.compile(rf"^{ATOM_PATTERN}$")
+"""A guard atom's name (the alphabet of `pnpy.core.guards`)."""
 ABSENT: Any = object()
 """A key that is not there at all (unlike one set to null)."""
-
-
-def no_unknown(fields: dict[str, Node], allowed: set[str], what: str) -> None:
-    for key, n in fields.items():
-        if key not in allowed:
-            raise BindingError(
-                f"unknown key {key!r} in {what} (allowed: {', '.join(sorted(allowed))})", n.key_loc or n.loc
-            )
 
 
 def seconds(n: Node, what: str, allow_none: bool = False) -> Any:

@@ -149,7 +149,7 @@ def parse_bindings(text: str, source: str = "<bindings>", base: Path | None = No
             "this bindings file has a ros: section: run it with `pnpy ros run PLAN --bindings FILE`",
             top["ros"].key_loc or top["ros"].loc,
         )
-    _no_unknown(top, _TOP_KEYS, "bindings file")
+    no_unknown(top, _TOP_KEYS, "bindings file")
     out = Bindings(source=source)
     if "timeout" in top:
         out.timeout = _timeout(top["timeout"])
@@ -193,7 +193,7 @@ def _entry(pattern: str, node: Node) -> BindingEntry:
             node.loc,
         )
     fields: dict[str, Node] = node.value
-    _no_unknown(fields, _ENTRY_KEYS, f"binding of {pattern!r}")
+    no_unknown(fields, _ENTRY_KEYS, f"binding of {pattern!r}")
     impl = _impl(fields["impl"]) if "impl" in fields else None
     impl_loc = fields["impl"].loc if "impl" in fields else key_loc
     params: dict[str, Any] = {}
@@ -227,7 +227,7 @@ def _conditions(node: Node) -> ConditionsConfig:
     if not node.is_mapping:
         raise BindingError("conditions must be a mapping (closed_world, fluents)", node.loc)
     fields: dict[str, Node] = node.value
-    _no_unknown(fields, _CONDITION_KEYS, "conditions")
+    no_unknown(fields, _CONDITION_KEYS, "conditions")
     cfg = ConditionsConfig()
     if "closed_world" in fields:
         if not isinstance(fields["closed_world"].value, bool):
@@ -244,7 +244,8 @@ def _conditions(node: Node) -> ConditionsConfig:
     return cfg
 
 
-def _no_unknown(fields: dict[str, Node], allowed: set[str], what: str) -> None:
+def no_unknown(fields: dict[str, Node], allowed: set[str], what: str) -> None:
+    """A BindingError at the first key of `fields` not in `allowed` (shared with the ``ros:`` section)."""
     for key, node in fields.items():
         if key not in allowed:
             raise BindingError(
