@@ -1,12 +1,12 @@
 # Two commands set everything up on a fresh machine:
 #   make demo   runs the main job: the simulated museum study (pnpy study)
-#   make test   installs every extra and runs the whole test suite
+#   make test   installs every extra, lints (ruff) and runs the whole test suite
 PYTHON ?= python3
 VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test install bench clean
+.PHONY: demo test lint install bench clean
 
 $(STAMP): pyproject.toml
 	# Graphviz draws plans (pnpy render); installed with apt when missing and we are root.
@@ -20,7 +20,10 @@ $(STAMP): pyproject.toml
 
 install: $(STAMP)
 
-test: $(STAMP)
+lint: $(STAMP)
+	$(PY) -m ruff check .
+
+test: lint
 	$(PY) -m pytest -q -p no:cacheprovider $(PYTEST_ARGS)
 
 demo: $(STAMP)

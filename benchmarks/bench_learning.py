@@ -111,7 +111,8 @@ def main() -> int:
                       f"{100 * statistics.mean(co):>10.1f}%{spread(dco):>16}")
         static_ex = statistics.mean(r.phases["static"]["exhibits"] for r in runs["pnpy"])
         static_co = statistics.mean(r.phases["static"]["completion"] for r in runs["pnpy"])
-        print(f"{name:<9}{'fixed':<7}{'best fixed':<12}{ref.pooled.exhibits_mean:>10.2f}{pct(ref.pooled.exhibits_mean, static_ex):>+15.1f}%"
+        print(f"{name:<9}{'fixed':<7}{'best fixed':<12}{ref.pooled.exhibits_mean:>10.2f}"
+              f"{pct(ref.pooled.exhibits_mean, static_ex):>+15.1f}%"
               f"{100 * ref.pooled.completion_rate:>10.1f}%{pct(ref.pooled.completion_rate, static_co):>+15.1f}%")
     if args.json:
         Path(args.json).write_text(json.dumps(out, indent=1) + "\n")

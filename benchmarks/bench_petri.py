@@ -19,8 +19,8 @@ import argparse
 import random
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
@@ -234,12 +234,12 @@ def main(argv: list[str] | None = None) -> int:
         ("(b) fork/join, 200 branches", fork_join_net(200)),
         ("(c) random, 10,000 transitions", random_net(10_000)),
     ):
-        seconds = best_of(repeat, lambda: pnpy_run(net, n_fire)[0])
+        seconds = best_of(repeat, lambda: pnpy_run(net, n_fire)[0])  # noqa: B023  (called in this iteration)
         rate = n_fire / seconds
         snakes_cell, ratio_cell = "-", "-"
         if not args.no_snakes:
             _, seq = pnpy_run(net, n_snakes, record=True)
-            s_rate = n_snakes / best_of(repeat, lambda: snakes_replay(net, seq))
+            s_rate = n_snakes / best_of(repeat, lambda: snakes_replay(net, seq))  # noqa: B023  (called in this iteration)
             snakes_cell, ratio_cell = f"{s_rate:,.0f}", f"{rate / s_rate:,.1f}x"
         rows.append((label, f"{rate:,.0f}", snakes_cell, ratio_cell))
 

@@ -61,7 +61,8 @@ def main() -> int:
         plan = read_pnml(data, "big.pnml")
         best = min(best, time.perf_counter() - t)
     print(f"{'file':>10} {'places':>7} {'transitions':>12} {'parse (s)':>10} {'goal (s)':>9} {'ratio':>7}")
-    print(f"{len(data) / 1e6:>8.2f}MB {plan.net.n_places:>7} {plan.net.n_transitions:>12} {best:>10.3f} {GOAL_SECONDS:>9.1f} {GOAL_SECONDS / best:>6.2f}x")
+    print(f"{len(data) / 1e6:>8.2f}MB {plan.net.n_places:>7} {plan.net.n_transitions:>12} {best:>10.3f}"
+          f" {GOAL_SECONDS:>9.1f} {GOAL_SECONDS / best:>6.2f}x")
     return 0
 
 

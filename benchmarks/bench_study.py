@@ -43,7 +43,8 @@ def main() -> int:
     rate = tours / seconds
     projected = 10_000 / rate
     print(f"{'tours':>8} {'seconds':>9} {'tours/s':>9} {'10k tours (s)':>14} {'goal (s)':>9} {'ratio':>7}")
-    print(f"{tours:>8} {seconds:>9.1f} {rate:>9.1f} {projected:>14.1f} {GOAL_SECONDS_PER_10K:>9.0f} {GOAL_SECONDS_PER_10K / projected:>6.2f}x")
+    print(f"{tours:>8} {seconds:>9.1f} {rate:>9.1f} {projected:>14.1f}"
+          f" {GOAL_SECONDS_PER_10K:>9.0f} {GOAL_SECONDS_PER_10K / projected:>6.2f}x")
     print(json.dumps({k: result.summary["phases"][k]["completion_rate"] for k in result.summary["phases"]}))
     return 0
 

@@ -48,8 +48,9 @@ def test_the_graph_sees_every_module_and_the_cycle_check_finds_cycles() -> None:
 def test_a_module_reading_its_own_package_namespace_is_an_edge_to_the_package() -> None:
     """`from pnpy.x import y` inside pnpy/x/z.py reaches pnpy/x/__init__.py: the cycle the YAML
     compiler had (yamlplan/__init__ -> document -> compiler -> yamlplan) would be found."""
-    from tests.helpers.imports import _targets
     import ast
+
+    from tests.helpers.imports import _targets
 
     node = ast.parse("from pnpy.formats.yamlplan import actions").body[0]
     assert _targets("pnpy.formats.yamlplan.compiler", False, node) == [

@@ -81,7 +81,9 @@ def test_each_shared_name_is_defined_in_its_home_only() -> None:
         for name, found in sorted(definitions.items())
         if name in HOMES and found != [HOMES[name]]
     ]
-    wrong += [f"{name}: defined in {', '.join(definitions[name])}; use {use}" for name, use in COPIES.items() if definitions.get(name)]
+    wrong += [
+        f"{name}: defined in {', '.join(definitions[name])}; use {use}" for name, use in COPIES.items() if definitions.get(name)
+    ]
     assert not wrong, "duplicated definitions:\n" + "\n".join(wrong)
 
 

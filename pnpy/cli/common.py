@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Callable, Sequence
+from collections.abc import Callable, Sequence
 
 EXIT_OK, EXIT_ERROR, EXIT_USAGE, EXIT_PLAN_FAILED, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
 

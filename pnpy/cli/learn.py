@@ -44,7 +44,8 @@ def cmd_space(args: argparse.Namespace) -> int:
                     "admissible_pairs": pairs,
                     "horizon": dep.horizon,
                     "successors": {
-                        a: {"always": sorted(r.always, key=dep.action_id.get), "conditional": sorted(r.conditional, key=dep.action_id.get),
+                        a: {"always": sorted(r.always, key=dep.action_id.get),
+                            "conditional": sorted(r.conditional, key=dep.action_id.get),
                             "plans": {b: sorted(ps) for b, ps in r.plans.items()}}
                         for a, r in table.items()
                     },

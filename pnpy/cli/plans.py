@@ -9,12 +9,12 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 from pnpy.cli.common import EXIT_ERROR, EXIT_OK, UsageError, key_values, non_negative_int
 from pnpy.core.diagnostics import Diagnostic, Location, PlanError, display_path
-
 
 # -- validate -----------------------------------------------------------------------------
 
@@ -56,8 +56,8 @@ def validate_file(
 ) -> list[Diagnostic]:
     """All diagnostics of one plan (load errors included); `verbose` adds the notes on every
     conflict, action exits and declared choice points included."""
-    from pnpy.tools.analysis import analyse, reachability_warnings, trap_warnings
     from pnpy.formats.loader import load_plan
+    from pnpy.tools.analysis import analyse, reachability_warnings, trap_warnings
 
     try:
         plan = load_plan(path)
@@ -116,6 +116,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
 
 
 def cmd_analyze(args: argparse.Namespace) -> int:
+    from pnpy.formats.loader import load_plan
     from pnpy.tools.analysis import (
         analyse,
         describe_marking,
@@ -124,7 +125,6 @@ def cmd_analyze(args: argparse.Namespace) -> int:
         is_action_exit,
         is_declared,
     )
-    from pnpy.formats.loader import load_plan
 
     plan = load_plan(args.plan)
     a = analyse(plan, args.max_markings)
@@ -235,8 +235,8 @@ def cmd_convert(args: argparse.Namespace) -> int:
 
 
 def cmd_dry_run(args: argparse.Namespace) -> int:
-    from pnpy.tools.dryrun import dry_run, parse_window, write_jsonl
     from pnpy.formats.loader import load_plan
+    from pnpy.tools.dryrun import dry_run, parse_window, write_jsonl
 
     durations = {k: v[-1] for k, v in key_values(args.duration, "--duration", non_negative_int).items()}
     failures = {k: v[-1] for k, v in key_values(args.fail, "--fail", non_negative_int).items()}

@@ -34,15 +34,20 @@ def register(subparsers: Any) -> None:
         "3 on a fail outcome, 1 on a plan or bindings error, 130 on Ctrl-C.",
     )
     p.add_argument("plan", metavar="PLAN")
-    p.add_argument("--actions", required=True, metavar="BINDINGS", help="bindings file (YAML): action name or glob -> implementation")
-    p.add_argument("--rate", type=float, default=10.0, metavar="HZ", help="steps per second (default 10); the virtual clock's dt is 1/HZ")
+    p.add_argument(
+        "--actions", required=True, metavar="BINDINGS", help="bindings file (YAML): action name or glob -> implementation"
+    )
+    p.add_argument(
+        "--rate", type=float, default=10.0, metavar="HZ", help="steps per second (default 10); the virtual clock's dt is 1/HZ"
+    )
     p.add_argument("--virtual-clock", action="store_true", help="simulated time: no waiting, reproducible")
     p.add_argument("--log", metavar="FILE.jsonl", help="write every event as JSON lines")
     p.add_argument(
         "--max-seconds",
         type=float,
         metavar="S",
-        help=f"stop after S clock seconds (outcome time-limit); default: none, {VIRTUAL_DEFAULT_MAX_SECONDS:.0f} with --virtual-clock",
+        help="stop after S clock seconds (outcome time-limit); default: none,"
+        f" {VIRTUAL_DEFAULT_MAX_SECONDS:.0f} with --virtual-clock",
     )
     p.add_argument("--store", metavar="FILE.sqlite", help="record the run as an episode of this episode store")
     p.add_argument("--strict", action="store_true", help="upstream goal/fail rule (all goal places exactly marked)")
@@ -61,11 +66,11 @@ def _usage(message: str) -> Exception:
 
 def cmd_run(args: argparse.Namespace) -> int:
     """The ``run`` command (see the module docstring)."""
+    from pnpy.core.clock import VirtualClock, WallClock
+    from pnpy.formats.loader import load_plan
     from pnpy.runtime.actions.adapter import bind
     from pnpy.runtime.actions.bindings import load_bindings
-    from pnpy.core.clock import VirtualClock, WallClock
     from pnpy.runtime.knowledge.kb import KnowledgeBase
-    from pnpy.formats.loader import load_plan
     from pnpy.runtime.monitors.console import ConsoleMonitor
     from pnpy.runtime.monitors.jsonl import JsonlLog
     from pnpy.runtime.monitors.recorder import EpisodeRecorder
@@ -110,7 +115,8 @@ def cmd_run(args: argparse.Namespace) -> int:
             raise _usage(f"--store: {exc}") from None
         sinks.append(EpisodeRecorder(store))
 
-    runner = Runner(plan, factory, clock, sinks, kb, strict=args.strict, meta={"clock": "virtual" if args.virtual_clock else "wall", "rate": args.rate})
+    meta = {"clock": "virtual" if args.virtual_clock else "wall", "rate": args.rate}
+    runner = Runner(plan, factory, clock, sinks, kb, strict=args.strict, meta=meta)
     session = _learning_session(args, plan, store, sinks, runner)
     try:
         result = runner.run(max_seconds=max_seconds, handle_sigint=True)

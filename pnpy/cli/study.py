@@ -10,7 +10,7 @@ from pnpy.settings import POLICIES
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    from pnpy.museum.study import StudyConfig, TOURS_PER_WEEK
+    from pnpy.museum.study import TOURS_PER_WEEK, StudyConfig
 
     d = StudyConfig(out=Path("."))
     p = sub.add_parser("study", help="simulate the museum deployment: static, learning, verification")
@@ -21,10 +21,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--evaluation", type=int, default=d.evaluation,
                    help=f"tours with the learned policy, no exploration, learning off (default {d.evaluation})")
-    p.add_argument("--verification", type=int, default=d.verification, help=f"static tours after learning (default {d.verification})")
+    p.add_argument(
+        "--verification", type=int, default=d.verification, help=f"static tours after learning (default {d.verification})"
+    )
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--visitor-model", default=d.visitor_model, metavar="MODULE:CLASS")
-    p.add_argument("--plans", nargs="+", default=d.plans, metavar="PLAN", help="the deployment's plans (default: the museum tours)")
+    p.add_argument(
+        "--plans", nargs="+", default=d.plans, metavar="PLAN", help="the deployment's plans (default: the museum tours)"
+    )
     p.add_argument("--exhibits", help="exhibit map (default plans/museum/exhibits.data.yaml)")
     p.add_argument("--sigma", type=float, default=d.sigma, help="UCBVI bonus parameter (default 20, as the paper)")
     init = p.add_mutually_exclusive_group()

@@ -18,8 +18,8 @@ running, the one running longest counts. An action that is not running makes bot
 from __future__ import annotations
 
 import re
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 __all__ = ["ActionClock", "Builtin", "parse_builtin"]
 

@@ -27,7 +27,7 @@ _GUARDS: dict[str, object] = {}
 _POINT_OF: dict[int, tuple[object, dict[int, ChoicePointSpec]]] = {}
 
 
-def choice_point_of(choice: "Choice") -> ChoicePointSpec | None:
+def choice_point_of(choice: Choice) -> ChoicePointSpec | None:
     """The plan's choice point whose options the conflict's candidates are (None: no such point)."""
     plan = choice.executor.plan
     cached = _POINT_OF.get(id(plan))
@@ -42,7 +42,7 @@ def choice_point_of(choice: "Choice") -> ChoicePointSpec | None:
     return None
 
 
-def static_default(choice: "Choice") -> int | None:
+def static_default(choice: Choice) -> int | None:
     """The plan's default candidate for a conflict among a choice point's options, if any
     (None: document order)."""
     cp = choice_point_of(choice)
@@ -59,7 +59,7 @@ def static_default(choice: "Choice") -> int | None:
     return None
 
 
-def _holds(guard_text: str, choice: "Choice") -> bool:
+def _holds(guard_text: str, choice: Choice) -> bool:
     from pnpy.core.guards import parse_guard
 
     guard = _GUARDS.get(guard_text)
@@ -73,10 +73,10 @@ class StaticChoice:
 
     name = "static"
 
-    def __init__(self, default_of: Callable[["Choice"], int | None] | None = None) -> None:
+    def __init__(self, default_of: Callable[[Choice], int | None] | None = None) -> None:
         self._default_of = default_of or static_default
 
-    def choose(self, choice: "Choice") -> int:
+    def choose(self, choice: Choice) -> int:
         pick = self._default_of(choice)
         return pick if pick is not None else choice.candidates[0]
 

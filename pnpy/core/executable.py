@@ -7,7 +7,8 @@ classes (with parameters, timeouts and a lifecycle state machine) adapt to this 
 
 from __future__ import annotations
 
-from typing import Callable, Protocol, runtime_checkable
+from collections.abc import Callable
+from typing import Protocol, runtime_checkable
 
 
 @runtime_checkable

@@ -24,8 +24,9 @@ from __future__ import annotations
 import functools
 import re
 import string
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
-from typing import Any, Callable, ClassVar, Iterable, NoReturn, Optional
+from typing import Any, ClassVar, NoReturn
 
 __all__ = [
     "ATOM_PATTERN",
@@ -52,9 +53,9 @@ __all__ = [
 ]
 
 #: What a guard asks the world: the value of one atom; ``None`` means unknown.
-ValueOf = Callable[[str], Optional[bool]]
+ValueOf = Callable[[str], bool | None]
 #: A compiled guard giving the three-valued result (``True``, ``False`` or ``None``).
-Eval3 = Callable[[ValueOf], Optional[bool]]
+Eval3 = Callable[[ValueOf], bool | None]
 #: A compiled guard saying whether it holds (definitely true).
 Eval = Callable[[ValueOf], bool]
 
@@ -143,7 +144,7 @@ class Guard:
         """Build this node's three-valued closure; overridden by the node kinds."""
         raise NotImplementedError
 
-    def evaluate3(self, value_of: ValueOf) -> Optional[bool]:
+    def evaluate3(self, value_of: ValueOf) -> bool | None:
         """Kleene value of the guard: True, False, or None when it cannot be decided."""
         return self.compile3()(value_of)
 
@@ -181,7 +182,7 @@ class Const(Guard):
     def _build3(self) -> Eval3:
         value = self.value
 
-        def const(value_of: ValueOf) -> Optional[bool]:
+        def const(value_of: ValueOf) -> bool | None:
             return value
 
         return const
@@ -216,7 +217,7 @@ class Atom(Guard):
     def _build3(self) -> Eval3:
         name = self.name
 
-        def atom(value_of: ValueOf) -> Optional[bool]:
+        def atom(value_of: ValueOf) -> bool | None:
             v = value_of(name)
             if v is None:
                 return None
@@ -245,7 +246,7 @@ class Not(Guard):
     def _build3(self) -> Eval3:
         inner = self.operand.compile3()
 
-        def neg(value_of: ValueOf) -> Optional[bool]:
+        def neg(value_of: ValueOf) -> bool | None:
             r = inner(value_of)
             return None if r is None else not r
 
@@ -288,7 +289,7 @@ class _Junction(Guard):
         if len(fns) == 2:
             f, g = fns
 
-            def junction2(value_of: ValueOf) -> Optional[bool]:
+            def junction2(value_of: ValueOf) -> bool | None:
                 r = f(value_of)
                 if r is decisive:
                     return decisive
@@ -299,7 +300,7 @@ class _Junction(Guard):
 
             return junction2
 
-        def junction_n(value_of: ValueOf) -> Optional[bool]:
+        def junction_n(value_of: ValueOf) -> bool | None:
             unknown = False
             for fn in fns:
                 r = fn(value_of)

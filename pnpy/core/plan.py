@@ -98,7 +98,7 @@ class Plan:
     net: PetriNet
     places: list[PlanPlace]
     transitions: list[PlanTransition]
-    subplans: dict[str, "Plan"] = field(default_factory=dict)
+    subplans: dict[str, Plan] = field(default_factory=dict)
     warnings: list[Diagnostic] = field(default_factory=list)
     comments: list[tuple[str, tuple[float, float] | None]] = field(default_factory=list)
     choice_points: list[ChoicePointSpec] = field(default_factory=list)

@@ -43,7 +43,7 @@ class NetView:
         self._starts = [[t for t in self.producers[p] if self.calls(t, "start", p)] for p in range(n)]
 
     @classmethod
-    def of(cls, builder: PlanBuilder) -> "NetView":
+    def of(cls, builder: PlanBuilder) -> NetView:
         """Read a builder's labels (located errors for bad ones) and arcs."""
         places = [_place_label(text, loc) for _, text, loc, *_ in builder._places]
         transitions = [_transition_label(text, loc) for _, text, loc, _ in builder._transitions]

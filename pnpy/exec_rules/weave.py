@@ -31,7 +31,7 @@ from pnpy.exec_rules.sites import NetView, Site, find_site, find_sites
 MAX_RULE_DEPTH = 8
 """How deep recovery actions marked `*` (rules apply to them too) may nest."""
 
-_WOVEN: "weakref.WeakKeyDictionary[PlanBuilder, set[str]]" = weakref.WeakKeyDictionary()
+_WOVEN: weakref.WeakKeyDictionary[PlanBuilder, set[str]] = weakref.WeakKeyDictionary()
 """Per builder, the places weaving made that rules must not guard (recovery actions)."""
 
 

@@ -9,8 +9,8 @@ includes itself, directly or through others, is an error naming the cycle.
 from __future__ import annotations
 
 import importlib
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 from pnpy.core.diagnostics import Location, PlanError, display_path
 from pnpy.core.plan import Plan

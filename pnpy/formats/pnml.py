@@ -44,7 +44,8 @@ def read_pnml(data: bytes, source: str, strict_calls: bool = True) -> Plan:
     for node in nodes:
         if node.tag == "place":
             pid = _required_id(node, source)
-            marking = _integer(node.find("initialMarking/value") or node.find("initialMarking/text"), 0, source, "initial marking")
+            value = node.find("initialMarking/value") or node.find("initialMarking/text")
+            marking = _integer(value, 0, source, "initial marking")
             builder.add_place(pid, _label(node), marking, _loc(source, node), position=_position(node))
         elif node.tag == "transition":
             tid = _required_id(node, source)

@@ -39,7 +39,7 @@ class Action:
 class Seq:
     """Statements run one after the other (`a; b`, `{ ... }`)."""
 
-    items: list["Node"]
+    items: list[Node]
     location: Location
 
 
@@ -47,7 +47,7 @@ class Seq:
 class Par:
     """Branches run in parallel (`{p} || {q}`), joined at the end."""
 
-    branches: list["Node"]
+    branches: list[Node]
     location: Location
 
 

@@ -17,10 +17,10 @@ class Node:
     attrs: dict[str, str]
     line: int
     column: int
-    children: list["Node"] = field(default_factory=list)
+    children: list[Node] = field(default_factory=list)
     text: str = ""
 
-    def find(self, path: str) -> "Node | None":
+    def find(self, path: str) -> Node | None:
         """First descendant along a `a/b/c` path of child tags."""
         node: Node | None = self
         for part in path.split("/"):
@@ -29,7 +29,7 @@ class Node:
             node = next((c for c in node.children if c.tag == part), None)
         return node
 
-    def findall(self, tag: str) -> list["Node"]:
+    def findall(self, tag: str) -> list[Node]:
         return [c for c in self.children if c.tag == tag]
 
     def findtext(self, path: str) -> str | None:

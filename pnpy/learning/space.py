@@ -16,9 +16,9 @@ from collections import defaultdict
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
+from pnpy.core.plan import Plan
 from pnpy.petri.net import Marking
 from pnpy.petri.reachability import Reachability, explore
-from pnpy.core.plan import Plan
 
 
 def starts_of(plan: Plan, actions: set[str]) -> dict[int, str]:

@@ -357,9 +357,9 @@ def format_statistics(s: CalibrationStats) -> str:
         f"ended rate:             {100 * s.ended_rate:.1f}%   (reached endTour at all)",
         f"exhibits described:     {s.exhibits_mean:.2f} per tour",
         f"engagement mean:        {s.engagement_mean:.3f}",
-        "continuation after stop 1: LOW {} (n={}), MEDIUM/HIGH {} (n={}), gap {:.1f} points   [paper: about 20]".format(
-            _pct(s.first_low.share), s.first_low.n, _pct(s.first_other.share), s.first_other.n, 100 * s.first_stop_gap
-        ),
+        f"continuation after stop 1: LOW {_pct(s.first_low.share)} (n={s.first_low.n}),"
+        f" MEDIUM/HIGH {_pct(s.first_other.share)} (n={s.first_other.n}),"
+        f" gap {100 * s.first_stop_gap:.1f} points   [paper: about 20]",
         "drop-out before the next stop by level: "
         + ", ".join(f"{lv} {_pct(sh.share)} (n={sh.n})" for lv, sh in s.dropout_by_level.items()),
         f"drop-outs pressing stop: {_pct(s.stopped_share)} (the rest walk away); during: "

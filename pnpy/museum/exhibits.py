@@ -181,7 +181,9 @@ _EXHIBIT_KEYS = {"id", "name", "position", "words", "more_words", "appeal"}
 def _unknown(node: Node, allowed: set[str], what: str) -> None:
     for key, child in node.value.items():
         if key not in allowed:
-            raise ExhibitError(f"unknown key {key!r} in {what}; allowed: {', '.join(sorted(allowed))}", child.key_loc or child.loc)
+            raise ExhibitError(
+                f"unknown key {key!r} in {what}; allowed: {', '.join(sorted(allowed))}", child.key_loc or child.loc
+            )
 
 
 def _number(node: Node | None, what: str, where: Location, *, positive: bool = True, default: float | None = None) -> float:

@@ -12,9 +12,8 @@ from __future__ import annotations
 
 import random
 from dataclasses import dataclass
-from typing import Any
-
 from pathlib import Path
+from typing import Any
 
 from pnpy.core.clock import VirtualClock
 from pnpy.learning.session import LearningSession, MonitorRecords

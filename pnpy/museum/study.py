@@ -19,9 +19,10 @@ import json
 import random
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 from pnpy.settings import DEFAULT_SIGMA, PAPER_LEARNER, LearnerConfig
 
@@ -124,7 +125,10 @@ def run_study(cfg: StudyConfig, echo: Callable[[str], None] = print) -> StudyRes
                 session.learn = True
                 session.policy_name = cfg.learned_policy
                 which = "the paper's learner" if cfg.paper else "pnpy's learner"
-                echo(f"learning: UCBVI ({which}) warm-started from {warm} static steps (sigma={learner.sigma}, H={deployment.horizon})")
+                echo(
+                    f"learning: UCBVI ({which}) warm-started from {warm} static steps"
+                    f" (sigma={learner.sigma}, H={deployment.horizon})"
+                )
             elif phase == "evaluation":
                 if counts["learning"] <= 0:  # evaluate what the static tours alone taught
                     session.warm_start_from_store(store)

@@ -13,8 +13,9 @@ from __future__ import annotations
 import re
 import shutil
 import subprocess
+from collections.abc import Callable, Mapping
 from pathlib import Path
-from typing import TYPE_CHECKING, Callable, Mapping
+from typing import TYPE_CHECKING
 
 from .net import Arc, PetriNet
 
@@ -82,7 +83,7 @@ def tokens_text(n: int) -> str:
 
 def to_dot(
     net: PetriNet,
-    marking: "list[int] | tuple[int, ...] | None" = None,
+    marking: list[int] | tuple[int, ...] | None = None,
     place_label: Callable[[int], str] | None = None,
     transition_label: Callable[[int], str] | None = None,
     place_style: Callable[[int], Attrs] | None = None,
@@ -148,7 +149,7 @@ def _arc_line(src: str, dst: str, arc: Arc, arc_style: Callable[[Arc], Attrs] | 
 
 
 def reachability_to_dot(
-    reach: "Reachability",
+    reach: Reachability,
     max_markings: int = 500,
     marking_label: Callable[[int], str] | None = None,
     title: str | None = None,

@@ -3,14 +3,15 @@
 `PetriNet` is the structure (places, transitions, arcs) built once by a loader. `TokenGame`
 plays it: it owns one marking and keeps the set of enabled transitions up to date
 incrementally, counting each transition's unmet arc conditions and, after each firing,
-updating only the conditions whose threshold a changed place count crossed. Places and transitions are identified by string ids in the API and by their
+updating only the conditions whose threshold a changed place count crossed. Places and
+transitions are identified by string ids in the API and by their
 integer index (document order) inside; the index order is the order conflicts are resolved in.
 """
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
-from typing import Iterable, Sequence
 
 Marking = tuple[int, ...]
 """A marking: the token count of every place, by place index."""
@@ -122,7 +123,7 @@ class PetriNet:
         return tuple(self.initial)
 
     @property
-    def index(self) -> "_Index":
+    def index(self) -> _Index:
         """The precompiled firing index (rebuilt lazily after any structural change)."""
         if self._compiled is None:
             self._compiled = _Index(self)

@@ -24,15 +24,16 @@ transition index order.
 from __future__ import annotations
 
 from collections import deque
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Callable, Iterable, Iterator, Mapping, Sequence, Union, overload
+from typing import overload
 
 from .net import Marking, NetError, PetriNet
 
 Sparse = tuple[tuple[int, int], ...]
 """A marking as stored: (place, count) pairs of the marked places, by place index."""
 
-Predicate = Union[Callable[[Marking], bool], Mapping[str, int]]
+Predicate = Callable[[Marking], bool] | Mapping[str, int]
 """A marking test: a callable, or {place id: minimum count} (every listed place must hold that many)."""
 
 

@@ -129,7 +129,12 @@ def _weekly_figure(weeks: Sequence[WeekStats], path: Path) -> Path:
         ("(b) exhibits visited per tour", "exhibits", [w.exhibits_mean for w in weeks], "line"),
         ("(c) tours completed (every exhibit)", "completed (%)", [100 * w.completion_rate for w in weeks], "line"),
         ("(d) engagement during tours", "mean engagement", [w.engagement_mean for w in weeks], "line"),
-        ("(e) change of engagement level between consecutive actions", "mean change (levels)", [w.engagement_change for w in weeks], "line"),
+        (
+            "(e) change of engagement level between consecutive actions",
+            "mean change (levels)",
+            [w.engagement_change for w in weeks],
+            "line",
+        ),
     ]
     learning = _runs(weeks, "learning")
     axes = fig.subplots(len(panels) + 1, 1, sharex=True)
@@ -147,7 +152,8 @@ def _weekly_figure(weeks: Sequence[WeekStats], path: Path) -> Path:
         ax.grid(axis="y", alpha=0.3)
     axes[4].axhline(0.0, color="grey", lw=0.8)
     shares = axes[5]
-    for name, attr, colour in (("up", "change_up", "#2ca02c"), ("same", "change_same", "#555555"), ("down", "change_down", "#d62728")):
+    series = (("up", "change_up", "#2ca02c"), ("same", "change_same", "#555555"), ("down", "change_down", "#d62728"))
+    for name, attr, colour in series:
         xs, ys = _broken(weeks, [None if getattr(w, attr) is None else 100 * getattr(w, attr) for w in weeks])
         shares.plot(xs, ys, color=colour, marker="o", ms=3, lw=1.2, label=name, zorder=2)
     shares.set_title("(f) consecutive actions whose engagement level went up, stayed, went down", fontsize=10, loc="left")

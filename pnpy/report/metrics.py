@@ -450,7 +450,11 @@ def _tally(items: Iterable[tuple[str, tuple[int, str], bool]]) -> dict[str, dict
         c = counts.setdefault(group, {}).setdefault(key, [0, 0])
         c[0] += int(hit)
         c[1] += 1
-    return {g: {k: Share(*v) for k, v in sorted(cells.items(), key=lambda kv: (kv[0][0], LEVELS.index(kv[0][1])))} for g, cells in counts.items()}
+
+    def order(kv: tuple[tuple[int, str], list[int]]) -> tuple[int, int]:
+        return kv[0][0], LEVELS.index(kv[0][1])
+
+    return {g: {k: Share(*v) for k, v in sorted(cells.items(), key=order)} for g, cells in counts.items()}
 
 
 def describe_more_share(source: Source, group: Grouping = condition_of) -> dict[str, dict[tuple[int, str], Share]]:

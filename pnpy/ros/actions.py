@@ -30,8 +30,9 @@ from __future__ import annotations
 import logging
 import re
 import threading
+from collections.abc import Callable
 from functools import partial
-from typing import Any, Callable, ClassVar
+from typing import Any, ClassVar
 
 from pnpy.ros.config import RosActionBinding
 from pnpy.ros.expr import read_path

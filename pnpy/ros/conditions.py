@@ -21,7 +21,8 @@ from __future__ import annotations
 import logging
 import re
 import threading
-from typing import Any, Callable, Iterable
+from collections.abc import Callable, Iterable
+from typing import Any
 
 from pnpy.ros.config import EventsConfig, TopicCondition
 from pnpy.ros.expr import ExprError, FieldTest, parse_test

@@ -15,7 +15,8 @@ from __future__ import annotations
 
 import logging
 import math
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 from pnpy.core.diagnostics import Location
 from pnpy.engagement.base import CallbackSource, EngagementSample

@@ -23,8 +23,9 @@ from __future__ import annotations
 import math
 import operator
 import re
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Any
 
 __all__ = ["ExprError", "FieldTest", "parse_test", "parse_topic_test", "read_path"]
 

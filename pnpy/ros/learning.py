@@ -14,7 +14,8 @@ from __future__ import annotations
 
 import logging
 import threading
-from typing import Any, Callable, Iterable
+from collections.abc import Callable, Iterable
+from typing import Any
 
 from pnpy.core.choice_defaults import PlanDefaults
 from pnpy.core.executor import Executor, StepStarted

@@ -35,9 +35,10 @@ import signal
 import sys
 import threading
 import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any
 
 from pnpy.core.diagnostics import PlanError
 from pnpy.core.plan import Plan

@@ -20,7 +20,8 @@ from __future__ import annotations
 
 import json
 import math
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 from pnpy.core.executor import SubPlanExecutable
 from pnpy.runtime.monitors.events import RunEnded, RunStarted, StepDone, to_dict

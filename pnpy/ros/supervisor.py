@@ -18,8 +18,9 @@ from __future__ import annotations
 import logging
 import queue
 import threading
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
-from typing import Any, Callable, Iterable
+from typing import Any
 
 from pnpy.core.clock import Clock, VirtualClock
 from pnpy.core.diagnostics import PlanError

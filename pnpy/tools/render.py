@@ -7,8 +7,8 @@ brackets) and their calls below it. The Petri-net drawing itself is `pnpy.petri.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 from pnpy.core.diagnostics import Location, PlanError
 from pnpy.core.plan import Plan

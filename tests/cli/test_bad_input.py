@@ -18,7 +18,10 @@ def net(body: str) -> str:
 
 
 def place(pid: str, label: str = "", marking: str = "0") -> str:
-    return f'<place id="{pid}"><name><value>{label}</value></name><initialMarking><value>{marking}</value></initialMarking></place>\n'
+    return (
+        f'<place id="{pid}"><name><value>{label}</value></name>'
+        f"<initialMarking><value>{marking}</value></initialMarking></place>\n"
+    )
 
 
 def trans(tid: str, label: str = "") -> str:
@@ -81,8 +84,10 @@ def test_huge_file_is_refused_without_parsing(tmp_path: Path) -> None:
 
 
 def test_subplan_that_includes_itself(tmp_path: Path) -> None:
-    (tmp_path / "a.pnml").write_text(net(place("p", "init", "1") + place("s", "b.exec") + trans("t", "b.start") + arc("p", "t") + arc("t", "s")))
-    (tmp_path / "b.pnml").write_text(net(place("p", "init", "1") + place("s", "a.exec") + trans("t", "a.start") + arc("p", "t") + arc("t", "s")))
+    a_net = place("p", "init", "1") + place("s", "b.exec") + trans("t", "b.start") + arc("p", "t") + arc("t", "s")
+    (tmp_path / "a.pnml").write_text(net(a_net))
+    b_net = place("p", "init", "1") + place("s", "a.exec") + trans("t", "a.start") + arc("p", "t") + arc("t", "s")
+    (tmp_path / "b.pnml").write_text(net(b_net))
     res = run_cli("validate", str(tmp_path / "a.pnml"))
     assert res.code == 1
     assert "includes itself (a -> b -> a)" in res.out
@@ -95,7 +100,7 @@ def test_directory_reports_every_bad_file(tmp_path: Path) -> None:
     (tmp_path / "bad2.pnml").write_text(net(place("p") + place("p")))
     res = run_cli("validate", str(tmp_path))
     assert res.code == 1
-    errors = [l for l in res.out.splitlines() if ": error: " in l]
+    errors = [line for line in res.out.splitlines() if ": error: " in line]
     assert len(errors) == 2
     assert any("bad1.pnml" in e for e in errors) and any("bad2.pnml" in e for e in errors)
 

@@ -111,9 +111,8 @@ steps:
 
 def test_options_named_apart_from_their_actions_are_the_learnable_actions(tmp_path: Path) -> None:
     """Each option is an MDP step of its own when it starts no action of its name."""
-    from tests.helpers import ROOT
-
     from pnpy.learning.store import EpisodeStore
+    from tests.helpers import ROOT
 
     plan = tmp_path / "voice.yaml"
     plan.write_text(VOICE)
@@ -121,7 +120,9 @@ def test_options_named_apart_from_their_actions_are_the_learnable_actions(tmp_pa
     bindings.write_text(f"actions_dir: {ROOT / 'actions'}\nactions:\n  report: {{impl: demo.wait, params: {{seconds: 1}}}}\n")
     db = tmp_path / "voice.db"
     for policy in ("static", "random", "ucbvi", "greedy"):
-        res = run_cli("run", str(plan), "--actions", str(bindings), "--virtual-clock", "-q", "--store", str(db), "--policy", policy)
+        res = run_cli(
+            "run", str(plan), "--actions", str(bindings), "--virtual-clock", "-q", "--store", str(db), "--policy", policy
+        )
         assert res.code == 0, res.err
     with EpisodeStore(db, read_only=True) as store:
         steps = list(store.steps())

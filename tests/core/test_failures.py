@@ -112,7 +112,8 @@ def test_cli_run_exits_3_and_names_the_action(tmp_path: Path, capsys) -> None:
 
     (tmp_path / "actions").mkdir()
     (tmp_path / "actions" / "faults.py").write_text(
-        "from pnpy.runtime.actions import Action\n\nclass Refuses(Action):\n    def on_step(self):\n        self.fail('battery low')\n"
+        "from pnpy.runtime.actions import Action\n\n"
+        "class Refuses(Action):\n    def on_step(self):\n        self.fail('battery low')\n"
     )
     b = tmp_path / "b.yaml"
     b.write_text("actions:\n  goto: faults.refuses\n  say: faults.refuses\n")

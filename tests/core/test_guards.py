@@ -8,9 +8,8 @@ import pickle
 import random
 import re
 import xml.etree.ElementTree as ET
+from collections.abc import Callable, Iterator
 from dataclasses import FrozenInstanceError
-from pathlib import Path
-from typing import Callable, Iterator, Optional
 
 import pytest
 from hypothesis import given, settings
@@ -36,7 +35,6 @@ from pnpy.core.guards import (
     parse_guard,
 )
 from tests.helpers import SHARED_PNP
-
 
 a, b, c, d = Atom("a"), Atom("b"), Atom("c"), Atom("d")
 
@@ -416,7 +414,7 @@ def test_constants_print() -> None:
         ("obstacle", None),
     ],
 )
-def test_internal_condition(atom: str, expected: Optional[tuple[str, str]]) -> None:
+def test_internal_condition(atom: str, expected: tuple[str, str] | None) -> None:
     """Exactly one dot and a known suffix make an internal condition of the executable."""
     assert internal_condition(atom) == expected
 
@@ -424,12 +422,12 @@ def test_internal_condition(atom: str, expected: Optional[tuple[str, str]]) -> N
 # --------------------------------------------------------------------------- evaluation
 
 
-def _world(**values: Optional[bool]) -> Callable[[str], Optional[bool]]:
+def _world(**values: bool | None) -> Callable[[str], bool | None]:
     """A value_of over keyword values; atoms not given are unknown."""
     return lambda name: values.get(name)
 
 
-TRUTH: list[tuple[str, dict[str, Optional[bool]], Optional[bool]]] = [
+TRUTH: list[tuple[str, dict[str, bool | None], bool | None]] = [
     ("", {}, True),
     ("true", {}, True),
     ("false", {}, False),
@@ -464,7 +462,7 @@ TRUTH: list[tuple[str, dict[str, Optional[bool]], Optional[bool]]] = [
 
 
 @pytest.mark.parametrize("text,values,expected", TRUTH)
-def test_truth_table(text: str, values: dict[str, Optional[bool]], expected: Optional[bool]) -> None:
+def test_truth_table(text: str, values: dict[str, bool | None], expected: bool | None) -> None:
     """Kleene three-valued results; a guard holds only when definitely true."""
     guard = parse_guard(text)
     value_of = _world(**values)
@@ -485,8 +483,8 @@ def test_short_circuit_skips_atoms() -> None:
     """Operands after a decisive one are not asked; an unknown one does not decide."""
     asked: list[str] = []
 
-    def value_of(values: dict[str, Optional[bool]]) -> Callable[[str], Optional[bool]]:
-        def ask(name: str) -> Optional[bool]:
+    def value_of(values: dict[str, bool | None]) -> Callable[[str], bool | None]:
+        def ask(name: str) -> bool | None:
             asked.append(name)
             return values.get(name)
         return ask
@@ -561,7 +559,7 @@ small_guards = guards(st.sampled_from(_NAMES))
 values3 = [True, False, None]
 
 
-def kleene(g: Guard, env: dict[str, Optional[bool]]) -> Optional[bool]:
+def kleene(g: Guard, env: dict[str, bool | None]) -> bool | None:
     """Reference evaluator: every operand evaluated (no short-circuit), Kleene min/max."""
     rank = {False: 0, None: 1, True: 2}
     back = {0: False, 1: None, 2: True}
@@ -577,8 +575,8 @@ def kleene(g: Guard, env: dict[str, Optional[bool]]) -> Optional[bool]:
 
 
 def assignments(
-    names: frozenset[str], domain: list[Optional[bool]]
-) -> Iterator[dict[str, Optional[bool]]]:
+    names: frozenset[str], domain: list[bool | None]
+) -> Iterator[dict[str, bool | None]]:
     """Every assignment of the domain to the names."""
     names_list = sorted(names)
     for combo in itertools.product(domain, repeat=len(names_list)):
@@ -662,9 +660,9 @@ def test_short_circuit_equals_full_evaluation(guard: Guard) -> None:
     for env in assignments(guard.atoms(), [True, False]):
         asked: list[str] = []
 
-        def value_of(name: str) -> Optional[bool]:
-            asked.append(name)
-            return env[name]
+        def value_of(name: str) -> bool | None:
+            asked.append(name)  # noqa: B023  (used in this iteration only)
+            return env[name]  # noqa: B023
 
         full = kleene(guard, env)
         assert full is not None

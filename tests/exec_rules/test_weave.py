@@ -112,7 +112,8 @@ def test_during_rule_without_recovery_actions() -> None:
     assert rec.normal_form()["events"] == ev(*HEAD, "7 start act_B", "8 interrupt act_B", "10 start end_C", "12 end end_C")
     rec = dry_run(plan, 30, conditions={"d": [(5, 5)]})
     # fail_plan with nothing to run: the interrupt goes straight into the fail place
-    assert rec.normal_form() == {"events": ev("1 start go_A", "3 end go_A", "4 start pre_P", "5 interrupt pre_P"), "result": "fail"}
+    events = ev("1 start go_A", "3 end go_A", "4 start pre_P", "5 interrupt pre_P")
+    assert rec.normal_form() == {"events": events, "result": "fail"}
 
 
 def test_one_fail_place_per_outcome() -> None:

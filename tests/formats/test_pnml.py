@@ -110,7 +110,8 @@ def random_plans(draw):
         b.add_place(f"p{i}", draw(place_labels), draw(st.integers(0, 3)), Location("rt.pnml"))
     for j in range(n_t):
         b.add_transition(f"t{j}", draw(transition_labels), Location("rt.pnml"))
-    pairs = draw(st.lists(st.tuples(st.integers(0, n_p - 1), st.integers(0, max(n_t - 1, 0)), st.booleans(), st.integers(1, 3)), max_size=20))
+    arc = st.tuples(st.integers(0, n_p - 1), st.integers(0, max(n_t - 1, 0)), st.booleans(), st.integers(1, 3))
+    pairs = draw(st.lists(arc, max_size=20))
     seen = set()
     for p, t, out, w in pairs if n_t else []:
         key = (p, t, out)

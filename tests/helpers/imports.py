@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import ast
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cache
 from pathlib import Path
 
 from tests.helpers import ROOT
@@ -36,7 +36,7 @@ class Edge:
         return f"{path}:{self.line}: {self.source} imports {self.target} ({self.where} level)"
 
 
-@lru_cache(maxsize=None)
+@cache
 def module_files() -> dict[str, tuple[Path, bool]]:
     """Dotted module name -> (its file, whether it is a package's __init__)."""
     out: dict[str, tuple[Path, bool]] = {}
@@ -76,14 +76,14 @@ def _is_type_checking(test: ast.expr) -> bool:
     )
 
 
-@lru_cache(maxsize=None)
+@cache
 def edges() -> tuple[Edge, ...]:
     """Every import of a pnpy module by a pnpy module."""
     found: list[Edge] = []
     for module, (path, is_package) in module_files().items():
         tree = ast.parse(path.read_text(encoding="utf-8"), str(path))
 
-        def walk(body: list[ast.stmt], where: str) -> None:
+        def walk(body: list[ast.stmt], where: str, module: str = module, is_package: bool = is_package) -> None:
             for node in body:
                 if isinstance(node, (ast.Import, ast.ImportFrom)):
                     for target in _targets(module, is_package, node):

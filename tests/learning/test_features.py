@@ -4,12 +4,12 @@ conditions, `last:` groups), the level in or out of the state, rewarded steps, o
 from __future__ import annotations
 
 import pytest
-from tests.helpers.yamlplan import error_of, plan_of
 
 from pnpy.core.executable import scripted_factory
 from pnpy.core.executor import Executor
 from pnpy.learning.mdp import Deployment, MdpState
 from pnpy.learning.session import LearningSession
+from tests.helpers.yamlplan import error_of, plan_of
 
 MINI = """\
 plan: mini
@@ -89,10 +89,18 @@ def test_a_choice_the_learner_does_not_own_follows_the_plan() -> None:
 @pytest.mark.parametrize(
     "old,new,message",
     [
-        ("features: [b, asked", "features: [b, askd", "matches no `once` option and no declared condition (did you mean 'asked'?)"),
+        (
+            "features: [b, asked",
+            "features: [b, askd",
+            "matches no `once` option and no declared condition (did you mean 'asked'?)",
+        ),
         ('last: "[ab]"', 'last: "z*"', "`last:` 'z*' matches no learning action"),
         ("reward: [c]", "reward: [d*]", "`learning: reward:` 'd*' matches no learning action"),
-        ("choices: [first]", "choices: [frist]", "`learning: choices:` 'frist' is not a choice point of this plan (did you mean 'first'?)"),
+        (
+            "choices: [first]",
+            "choices: [frist]",
+            "`learning: choices:` 'frist' is not a choice point of this plan (did you mean 'first'?)",
+        ),
         ("level: false", "level: maybe", "`learning: level:` must be true or false"),
     ],
 )

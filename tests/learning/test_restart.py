@@ -19,9 +19,10 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any
 
 import pytest
 
@@ -300,7 +301,7 @@ def test_every_step_seen_committed_is_in_the_store(crashes: list[Crash]) -> None
     for crash in crashes:
         with reopened(crash) as store:
             stored = {(st.episode_id, st.h): st for st in store.steps()}
-            for key, (eid, h, state, action, next_state, reward) in crash.steps.items():
+            for key, (_eid, _h, state, action, next_state, reward) in crash.steps.items():
                 st = stored[key]
                 assert (st.state, st.action, st.next_state, st.reward) == (state, action, next_state, reward)
             for ep in store.episodes():

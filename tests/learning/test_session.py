@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from pnpy.core.executable import scripted_factory
-from pnpy.core.executor import Choice, Executor
+from pnpy.core.executor import Executor
 from pnpy.learning.mdp import load_deployment
 from pnpy.learning.session import LearningSession, state_from_key
 from pnpy.learning.store import EpisodeStore

@@ -6,8 +6,6 @@ from pathlib import Path
 
 import pytest
 
-from pnpy.formats.loader import load_plan
-from pnpy.core.levels import LEVELS
 from pnpy.learning.mdp import Deployment, MdpState, load_deployment
 from pnpy.learning.session import state_from_key
 from tests.helpers import ROOT, run_cli

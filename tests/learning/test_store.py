@@ -19,8 +19,6 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from pnpy.learning.store import episodes as store_module
-from pnpy.learning.store import schema as store_schema
 from pnpy.learning.store import (
     ActionEngagement,
     Episode,
@@ -29,6 +27,8 @@ from pnpy.learning.store import (
     StoreError,
     Transition,
 )
+from pnpy.learning.store import episodes as store_module
+from pnpy.learning.store import schema as store_schema
 from tests.helpers import ROOT
 
 REPO_ROOT = ROOT

@@ -6,8 +6,8 @@ from __future__ import annotations
 import math
 import random
 from collections import Counter, defaultdict
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Callable
 
 import numpy as np
 import pytest
@@ -229,7 +229,8 @@ def test_default_agent_learns_with_its_defaults_and_faster_than_stage_counts(
     assert default.optimistic_init and not default.stage_counts
     v_star = mdp.optimal_value(horizon)
     shared = learn(default, mdp, horizon, episodes, seed=2)
-    staged_values = learn(staged(mdp.n_states, mdp.n_actions, horizon, optimistic_init=True, seed=1), mdp, horizon, episodes, seed=2)
+    staged_agent = staged(mdp.n_states, mdp.n_actions, horizon, optimistic_init=True, seed=1)
+    staged_values = learn(staged_agent, mdp, horizon, episodes, seed=2)
     assert shared[0] < 0.5 * v_star  # the first policy knew nothing
     assert_near_optimal(shared, v_star)
     assert episodes_to_near_optimal(shared, v_star) < episodes_to_near_optimal(staged_values, v_star)

@@ -13,15 +13,15 @@ import pytest
 
 gym = pytest.importorskip("gymnasium", reason="needs gymnasium (pip install 'pnpy[gym]')")
 
-from tests.helpers import ROOT  # noqa: E402
 from gymnasium.utils.env_checker import check_env  # noqa: E402
 
 from pnpy.core.executable import scripted_factory  # noqa: E402
 from pnpy.core.executor import Executor  # noqa: E402
-from pnpy.learning.mdp import load_deployment  # noqa: E402
 from pnpy.core.levels import LEVEL_BINS  # noqa: E402
+from pnpy.learning.mdp import load_deployment  # noqa: E402
 from pnpy.learning.session import LearningSession  # noqa: E402
 from pnpy.museum.gym_env import MuseumEnv, PlanEnv  # noqa: E402
+from tests.helpers import ROOT  # noqa: E402
 
 MUSEUM = ROOT / "plans" / "museum" / "tour.yaml"
 

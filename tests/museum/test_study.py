@@ -95,7 +95,10 @@ def test_report_from_the_store(study: Path, tmp_path: Path) -> None:
 
 
 def test_bad_visitor_model_is_one_line(tmp_path: Path) -> None:
-    res = run_cli("study", "--static", "1", "--learning", "0", "--verification", "0", "--out", str(tmp_path), "--visitor-model", "nowhere:Nobody", "--quiet")
+    res = run_cli(
+        "study", "--static", "1", "--learning", "0", "--verification", "0",
+        "--out", str(tmp_path), "--visitor-model", "nowhere:Nobody", "--quiet",
+    )
     assert res.code == 1
     assert res.err.count("\n") == 1 and "nowhere" in res.err
 

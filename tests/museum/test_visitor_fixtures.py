@@ -26,7 +26,8 @@ from pnpy.museum.visitor import (
     check_response,
     load_visitor_model,
 )
-from tests.helpers import FIXTURES as FIXTURE_ROOT, ROOT
+from tests.helpers import FIXTURES as FIXTURE_ROOT
+from tests.helpers import ROOT
 
 FIXTURES = FIXTURE_ROOT / "visitors"
 GALLERY_B = FIXTURES / "gallery_b.data.yaml"

@@ -9,8 +9,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from pnpy.museum.calibration import main as calibrate_main
 from pnpy.museum.calibration import exhibit_order, simulate_many, simulate_tour, statistics
+from pnpy.museum.calibration import main as calibrate_main
 from pnpy.museum.exhibits import Exhibit, ExhibitError, ExhibitMap, Tour, action_kind, load_exhibits
 from pnpy.museum.trace import TourTrace
 from pnpy.museum.visitor import (
@@ -104,7 +104,10 @@ def test_bad_exhibit_map_error_names_file_and_line(tmp_path):
     with pytest.raises(ExhibitError) as err:
         load_exhibits(path)
     assert f"{path}:7:" in str(err.value) and "position" in str(err.value)
-    path.write_text("tours:\n  art:\n    intro_words: 10\n    exhibits:\n      - {id: 2, name: a, position: [0, 0], words: 1, more_words: 1}\n")
+    path.write_text(
+        "tours:\n  art:\n    intro_words: 10\n    exhibits:\n"
+        "      - {id: 2, name: a, position: [0, 0], words: 1, more_words: 1}\n"
+    )
     with pytest.raises(ExhibitError, match="numbered 1..1"):
         load_exhibits(path)
     with pytest.raises(ExhibitError, match="cannot read"):

@@ -11,7 +11,6 @@ import pytest
 from pnpy.petri.dot import HTML, DotError, DotNotFound, escape, escape_html, reachability_to_dot, render, to_dot
 from pnpy.petri.net import PetriNet
 from pnpy.petri.reachability import explore
-
 from tests.helpers.petri_strategies import net_of
 
 HAVE_DOT = shutil.which("dot") is not None

@@ -7,9 +7,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from pnpy.petri.net import NetError, NotEnabled, PetriNet, TokenGame
-
 from tests.helpers.petri_strategies import net_of, random_nets
-
 
 # -- structure errors --------------------------------------------------------------------------
 

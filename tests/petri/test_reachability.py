@@ -4,11 +4,9 @@ from __future__ import annotations
 
 import pytest
 from hypothesis import given, settings
-from hypothesis import strategies as st
 
 from pnpy.petri.net import NetError, PetriNet
 from pnpy.petri.reachability import ReachabilityError, at_least, explore
-
 from tests.helpers.petri_strategies import net_of, random_nets
 
 

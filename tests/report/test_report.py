@@ -9,8 +9,8 @@ from pnpy.report import (
     ReportError,
     continuation_share,
     describe_more_share,
-    explored_per_week,
     exploration,
+    explored_per_week,
     format_table,
     load_tours,
     phase_table,
@@ -223,7 +223,9 @@ def test_empty_store_is_clear(tmp_path):
 def test_week_and_phase_fallbacks(tmp_path):
     with EpisodeStore(tmp_path / "plain.db") as s:
         ep = s.begin_episode("art", "ucbvi", 3 * 604800.0 + 5)
-        s.record_step(ep, 0, "art|00000|doNothing|MEDIUM|none", "describeTour", "art|00000|describeTour|LOW|stopped", 0.1, "ucbvi", 1.0)
+        s.record_step(
+            ep, 0, "art|00000|doNothing|MEDIUM|none", "describeTour", "art|00000|describeTour|LOW|stopped", 0.1, "ucbvi", 1.0
+        )
         s.end_episode(ep, "stopped", 10.0)
         (tour,) = load_tours(s)
     assert (tour.phase, tour.week, tour.condition) == ("ucbvi", 3, "learned")

@@ -479,7 +479,10 @@ def test_museum_robot_bindings_are_valid_apart_from_navigation(tmp_path: Path) -
     text = (ROOT / "plans/museum/robot.bindings.yaml").read_text()
     start = text.index("    gotoExhibit_*:")
     end = text.index("      result_timeout: 240\n") + len("      result_timeout: 240\n")
-    nav = "    gotoExhibit_*:\n      type: test_msgs/action/Fibonacci\n      name: navigate_to_pose\n      goal: {order: $exhibit}\n"
+    nav = (
+        "    gotoExhibit_*:\n      type: test_msgs/action/Fibonacci\n"
+        "      name: navigate_to_pose\n      goal: {order: $exhibit}\n"
+    )
     (tmp_path / "robot.bindings.yaml").write_text(text[:start] + nav + text[end:])
     proc = subprocess.run(
         [sys.executable, "-m", "pnpy.cli", "ros", "check", str(tmp_path / "robot.bindings.yaml"),

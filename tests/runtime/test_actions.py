@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import logging
 import threading
-from pathlib import Path
 from typing import Any, ClassVar
 
 import pytest
@@ -89,7 +88,7 @@ class Counting(Action):
     """Finishes after `steps` steps; records every instance made."""
 
     params = {"steps": Param(int, default=2)}
-    made: ClassVar[list["Counting"]] = []
+    made: ClassVar[list[Counting]] = []
 
     def __init__(self, ctx: Any) -> None:
         super().__init__(ctx)
@@ -245,7 +244,7 @@ def test_threaded_action_outcomes():
 class Goal(Action):
     """Like a ROS goal: done when someone calls back."""
 
-    live: ClassVar[list["Goal"]] = []
+    live: ClassVar[list[Goal]] = []
 
     def on_start(self) -> None:
         Goal.live.append(self)

@@ -12,7 +12,8 @@ from pnpy.core.plan import PlanBuilder
 from pnpy.formats.loader import load_plan
 from pnpy.runtime.actions import DEFAULT_TIMEOUT, Action, BindingError, Param, Registry, RegistryError, bind, parse_bindings
 from pnpy.runtime.actions.bindings import load_bindings
-from tests.helpers import FIXTURES as FIXTURE_ROOT, ROOT
+from tests.helpers import FIXTURES as FIXTURE_ROOT
+from tests.helpers import ROOT
 
 REPO = ROOT
 FIXTURES = FIXTURE_ROOT / "run"

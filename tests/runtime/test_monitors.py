@@ -5,7 +5,6 @@ from __future__ import annotations
 import io
 import json
 import logging
-from pathlib import Path
 from typing import Any
 
 import pytest
@@ -155,7 +154,9 @@ def test_jsonl_log(tmp_path):
     }
     changes = [e["changes"] for e in events if e["event"] == "marking_changed"]
     assert changes[0] == {"init": 0, "p1": 1} and changes[-1] == {"p3": 0, "ok": 1}
-    assert events[-1] == {"event": "run_ended", "t": pytest.approx(6.6), "step": 67, "plan": "tour", "result": "goal", "outcome": "goal"}
+    assert events[-1] == {
+        "event": "run_ended", "t": pytest.approx(6.6), "step": 67, "plan": "tour", "result": "goal", "outcome": "goal"
+    }
 
 
 # -- engagement --------------------------------------------------------------------------------------
@@ -199,7 +200,8 @@ class Idle(Action):
 def test_engagement_of_parallel_and_interrupted_actions():
     samples = [EngagementSample(t / 10, 0.5) for t in range(1, 60)]
     monitor = EngagementMonitor(ScriptedSource(samples))
-    result = run_plan(load_plan(FIXTURES / "sense.pnml"), Bindings.of({"*": Idle}), VirtualClock(dt=0.1), [monitor], max_seconds=60)
+    plan = load_plan(FIXTURES / "sense.pnml")
+    result = run_plan(plan, Bindings.of({"*": Idle}), VirtualClock(dt=0.1), [monitor], max_seconds=60)
     assert result.outcome == "no_answer"
     (rec,) = monitor.records
     assert rec.status == "interrupted" and rec.level == "MEDIUM" and rec.count == 50  # 0.1 .. 5.0 s
@@ -210,7 +212,8 @@ def test_engagement_of_parallel_and_interrupted_actions():
                 self.succeed()
 
     monitor = EngagementMonitor(ScriptedSource([EngagementSample(0.5, 0.9), EngagementSample(0.7, 0.8)]))
-    run_plan(load_plan(FIXTURES / "fork_same.pnml"), Bindings.of({"*": TwoSteps}), VirtualClock(dt=0.1), [monitor], max_seconds=60)
+    plan = load_plan(FIXTURES / "fork_same.pnml")
+    run_plan(plan, Bindings.of({"*": TwoSteps}), VirtualClock(dt=0.1), [monitor], max_seconds=60)
     a, b = monitor.records
     assert {a.place, b.place} == {"b1", "b2"}  # one record per place, both saw both samples
     assert a.count == b.count == 2 and a.mean == b.mean == pytest.approx(0.85) and a.level == "HIGH"

@@ -7,7 +7,6 @@ import signal
 import subprocess
 import sys
 import threading
-from pathlib import Path
 
 import pytest
 
@@ -18,7 +17,8 @@ from pnpy.learning.store import EpisodeStore
 from pnpy.runtime.actions import Action, Bindings
 from pnpy.runtime.monitors import read_jsonl
 from pnpy.runtime.runner import Runner, run_plan
-from tests.helpers import FIXTURES as FIXTURE_ROOT, ROOT
+from tests.helpers import FIXTURES as FIXTURE_ROOT
+from tests.helpers import ROOT
 
 REPO = ROOT
 FIXTURES = FIXTURE_ROOT / "run"

@@ -19,10 +19,10 @@ from pathlib import Path
 from types import TracebackType
 from typing import Any
 
+from pnpy.core.levels import LEVELS
 from pnpy.learning.store.export import backup_file, export_tables
 from pnpy.learning.store.liveness import LIVE_TOKENS, new_writer, writer_alive
 from pnpy.learning.store.records import ABORTED, ActionEngagement, Episode, Step, StoreError, Transition
-from pnpy.core.levels import LEVELS
 from pnpy.learning.store.schema import APPLICATION_ID, CURRENT_VERSION, migrate
 from pnpy.learning.store.validation import count_arg, json_arg, name_arg, number_arg, text_arg
 

@@ -7,8 +7,8 @@ import csv
 import os
 import sqlite3
 import threading
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 from pnpy.learning.store.records import StoreError
 from pnpy.learning.store.schema import TABLE_COLUMNS, TABLE_ORDER

@@ -13,8 +13,8 @@ version of a file is kept in ``PRAGMA user_version``.
 from __future__ import annotations
 
 import sqlite3
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 from pnpy.core.levels import LEVELS  # the levels ``action_engagement.level`` may hold (or NULL)
 

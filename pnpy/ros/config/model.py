@@ -5,8 +5,9 @@ from __future__ import annotations
 
 import copy
 import re
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, Mapping
+from typing import Any
 
 from pnpy.core.diagnostics import Location
 from pnpy.ros.expr import FieldTest

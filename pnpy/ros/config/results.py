@@ -11,6 +11,7 @@ from pnpy.ros.interfaces import InterfaceError, fields_of, resolve_field
 from pnpy.runtime.actions.bindings import BindingError
 from pnpy.runtime.actions.located_yaml import Node
 
+
 def result_tests(n: Node, result_cls: type, label: str) -> list[tuple[str, FieldTest]]:
     if not n.is_mapping:
         raise BindingError("result: must map fluent names to tests on the result (field OP value)", n.loc)

@@ -3,11 +3,10 @@ the static default as document order, at-most-once options and `otherwise`."""
 
 from __future__ import annotations
 
-from tests.helpers.yamlplan import plan_of, run, shape
-
 from pnpy.core.executable import scripted_factory
 from pnpy.core.executor import Choice, Executor
 from pnpy.tools.dryrun import WindowConditions
+from tests.helpers.yamlplan import plan_of, run, shape
 
 MORE = """
 conditions: [visitorAsked]

@@ -4,10 +4,10 @@ the mistake (1-based), with a did-you-mean where a name is close to a known one.
 from __future__ import annotations
 
 import pytest
-from tests.helpers.yamlplan import error_of
 
 from pnpy.core.diagnostics import PlanError
 from pnpy.formats.yamlplan import read_yaml_plan
+from tests.helpers.yamlplan import error_of
 
 CASES = {
     "yaml syntax": (

@@ -6,14 +6,12 @@ of the paper's museum deployment (Table I)."""
 from __future__ import annotations
 
 import dataclasses
-
 import json
 from pathlib import Path
 from typing import Any
 
 import pytest
 import yaml
-from tests.helpers.yamlplan import run
 
 from pnpy.core.diagnostics import PlanError
 from pnpy.formats.loader import load_plan
@@ -30,6 +28,7 @@ from pnpy.formats.yamlplan.syntax import (
     TOP_LEVEL_KEYS,
 )
 from tests.helpers import ROOT
+from tests.helpers.yamlplan import run
 
 EXAMPLES = ROOT / "plans" / "examples"
 SCHEMA = json.loads((ROOT / "docs" / "plan-schema.json").read_text())

@@ -6,11 +6,11 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from tests.helpers.yamlplan import error_of, plan_of, run, shape, write
 
 from pnpy.core.diagnostics import PlanError
 from pnpy.formats.loader import load_plan
 from pnpy.formats.yamlplan import read_yaml_plan
+from tests.helpers.yamlplan import error_of, plan_of, run, shape, write
 
 
 def test_a_raw_plan_is_the_net_as_written() -> None:

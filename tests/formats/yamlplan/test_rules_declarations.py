@@ -28,11 +28,19 @@ def validate(tmp_path: Path, text: str, name: str = "r.yaml"):
 @pytest.mark.parametrize(
     "rule, where, needle",
     [
-        ("  - if: lowBattery\n    during: goto\n    do: [undeclaredThing, skip_action]\n", ":10:10:", "unknown action 'undeclaredThing'"),
+        (
+            "  - if: lowBattery\n    during: goto\n    do: [undeclaredThing, skip_action]\n",
+            ":10:10:",
+            "unknown action 'undeclaredThing'",
+        ),
         ("  - if: overheated\n    during: goto\n    do: [say, skip_action]\n", ":8:9:", "unknown condition 'overheated'"),
         ("  - if: lowBattery\n    during: goto\n    do: [say, {fail_plan: exploded}]\n", ":10:15:", "fail outcome 'exploded'"),
         ("  - on_failure: goto\n    do: [say, {goal: home}]\n", ":9:15:", "goal outcome 'home'"),
-        ("  - if: lowBattery\n    during: goto\n    do: [goto.kitchen, skip_action]\n", ":10:10:", "'goto.kitchen' is not an action name"),
+        (
+            "  - if: lowBattery\n    during: goto\n    do: [goto.kitchen, skip_action]\n",
+            ":10:10:",
+            "'goto.kitchen' is not an action name",
+        ),
         ("  - if: lowBattery\n    during: goto\n    do: 'say; fail_plan: exploded'\n", ":10:9:", "fail outcome 'exploded'"),
     ],
     ids=["action", "condition", "fail-outcome", "goal-outcome", "dotted", "er-text"],

@@ -7,10 +7,10 @@ import textwrap
 from pathlib import Path
 
 import pytest
-from tests.helpers.yamlplan import error_of, plan_of, plans_of, run, shape, write
 
 from pnpy.core.diagnostics import PlanError
 from pnpy.formats.yamlplan import read_yaml_plan, read_yaml_plans, yaml_plan_instances
+from tests.helpers.yamlplan import error_of, plan_of, plans_of, run, shape, write
 
 TOURS = """
 parameters: [items]
