@@ -27,8 +27,12 @@ HOMES: dict[str, str] = {
     "no_unknown": "pnpy.runtime.actions.bindings",
     "ATOM_PATTERN": "pnpy.core.guards",
     # the located-YAML reader
-    "load_located": "pnpy.runtime.actions.located_yaml",
-    "parse_yaml": "pnpy.formats.yamlplan.source",
+    "load_located": "pnpy.core.located_yaml",
+    "compose_located": "pnpy.core.located_yaml",
+    "parse_yaml": "pnpy.core.located_yaml",
+    "check_tree": "pnpy.core.located_yaml",
+    "fail": "pnpy.core.located_yaml",
+    "node_location": "pnpy.core.located_yaml",
 }
 """Name -> the one module that defines it."""
 

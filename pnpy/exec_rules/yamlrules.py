@@ -1,5 +1,5 @@
-"""Execution rules written in YAML: a sequence of mappings, read from `yaml.compose` nodes so
-that every error names the file, line and column it comes from.
+"""Execution rules written in YAML: a sequence of mappings, read from the nodes of the located-YAML
+reader (`pnpy.core.located_yaml`) so that every error names the file, line and column it comes from.
 
     - if: lowbattery                 # during: interrupt the running action
       during: goto*
@@ -25,6 +25,7 @@ import yaml
 from pnpy.core.checks import closest
 from pnpy.core.diagnostics import Location, PlanError
 from pnpy.core.guards import TRUE, Guard
+from pnpy.core.located_yaml import compose_located, node_location
 from pnpy.exec_rules.er_format import parse_condition, parse_recovery
 from pnpy.exec_rules.model import (
     ENDING_WORDS,
@@ -44,14 +45,14 @@ FILE_KEYS = ("rules",)
 _ENDING_KEYS = {"fail_plan": "fail_plan", "goal": "goal", "goto": "goto"}
 
 
-def node_location(node: yaml.Node, source: str) -> Location:
-    """Where a YAML node starts (1-based line and column)."""
-    mark = node.start_mark
-    return Location(source, mark.line + 1, mark.column + 1)
+def _where(node: yaml.Node, source: str) -> Location:
+    """Where a YAML node starts, named `source` (rules inline in a plan carry the plan's name)."""
+    at = node_location(node)
+    return Location(source, at.line, at.column)
 
 
 def _error(message: str, node: yaml.Node, source: str) -> PlanError:
-    return PlanError(message, node_location(node, source))
+    return PlanError(message, _where(node, source))
 
 
 def _suggest(key: str, allowed: tuple[str, ...]) -> str:
@@ -72,15 +73,15 @@ def _scalar(node: yaml.Node, source: str, what: str) -> str:
 
 def _at(exc: RuleSyntaxError, node: yaml.Node, source: str, offset: int = 0) -> PlanError:
     """A RuleSyntaxError inside a scalar, located at its column when the scalar is plain."""
-    loc = node_location(node, source)
+    loc = _where(node, source)
     col = loc.column
-    if col is not None and isinstance(node, yaml.ScalarNode) and node.style is None:
+    if col is not None and isinstance(node, yaml.ScalarNode) and not node.style:  # plain: None (PyYAML) or "" (libyaml)
         col += offset + exc.column - 1
     return PlanError(exc.message, Location(source, loc.line, col))
 
 
 def parse_rules_node(node: yaml.Node, source: str) -> list[Rule]:
-    """The rules of a YAML sequence node (from `yaml.compose` with SafeLoader)."""
+    """The rules of a YAML sequence node (from `pnpy.core.located_yaml`)."""
     if isinstance(node, yaml.ScalarNode) and node.tag.endswith(":null"):
         return []
     if not isinstance(node, yaml.SequenceNode):
@@ -90,13 +91,7 @@ def parse_rules_node(node: yaml.Node, source: str) -> list[Rule]:
 
 def parse_rules_yaml(data: bytes, source: str) -> list[Rule]:
     """A rules file: a mapping with a `rules:` list (a bare list is accepted too)."""
-    try:
-        root = yaml.compose(data, Loader=yaml.SafeLoader)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None) or getattr(exc, "context_mark", None)
-        problem = getattr(exc, "problem", None) or str(exc)
-        line, col = (mark.line + 1, mark.column + 1) if mark is not None else (None, None)
-        raise PlanError(f"YAML does not parse: {problem}", Location(source, line, col)) from None
+    root = compose_located(data, source)
     if root is None:
         return []
     if isinstance(root, yaml.SequenceNode):
@@ -153,11 +148,11 @@ def parse_rule_node(node: yaml.Node, source: str) -> Rule:
         condition,
         actions,
         ending,
-        node_location(node, source),
+        _where(node, source),
         negated,
         name,
-        condition_location=node_location(given[0], source) if given else None,
-        ending_location=node_location(_last(do_node), source),
+        condition_location=_where(given[0], source) if given else None,
+        ending_location=_where(_last(do_node), source),
     )
 
 
@@ -210,7 +205,7 @@ def parse_recovery_node(node: yaml.Node, source: str) -> tuple[tuple[RecoveryAct
         try:
             if parse_ending_word(text) is not None:
                 raise RuleSyntaxError(f"{text} ends a recovery: it must come last")
-            actions.append(replace(parse_recovery_action(text), location=node_location(item, source)))
+            actions.append(replace(parse_recovery_action(text), location=_where(item, source)))
         except RuleSyntaxError as exc:
             raise _error(exc.message, item, source) from None
     if isinstance(last, yaml.MappingNode):

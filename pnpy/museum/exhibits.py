@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from pnpy.core.diagnostics import Location, PlanError
-from pnpy.runtime.actions.located_yaml import Node, load_located
+from pnpy.core.located_yaml import Node, load_located
 
 __all__ = [
     "ACTION_KINDS",

@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from pnpy.core.diagnostics import Location
+from pnpy.core.located_yaml import Node, YamlLocError, load_located
 from pnpy.ros.actions import Endpoint, action_class
 from pnpy.ros.config import RosConfig, parse_ros_section
 from pnpy.runtime.actions.bindings import (
@@ -25,7 +26,6 @@ from pnpy.runtime.actions.bindings import (
     parse_bindings,
     read_bindings_text,
 )
-from pnpy.runtime.actions.located_yaml import Node, YamlLocError, load_located
 
 __all__ = ["RosBindings", "load_ros_bindings", "parse_ros_bindings"]
 

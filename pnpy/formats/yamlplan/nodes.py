@@ -14,24 +14,14 @@ from typing import Any
 import yaml
 
 from pnpy.core.checks import did_you_mean  # re-exported for the compiler's modules
-from pnpy.core.diagnostics import Location, PlanError
+from pnpy.core.located_yaml import fail  # noqa: F401  (re-exported: the compiler's located errors)
+from pnpy.core.located_yaml import node_location as loc
 
 STR = "tag:yaml.org,2002:str"
 INT = "tag:yaml.org,2002:int"
 FLOAT = "tag:yaml.org,2002:float"
 BOOL = "tag:yaml.org,2002:bool"
 NULL = "tag:yaml.org,2002:null"
-
-
-def loc(node: yaml.Node) -> Location:
-    """The 1-based location of a node; the file is the stream name given when parsing."""
-    mark = node.start_mark
-    return Location(mark.name, mark.line + 1, mark.column + 1)
-
-
-def fail(message: str, node: yaml.Node) -> PlanError:
-    """A PlanError located at `node` (to `raise`)."""
-    return PlanError(message, loc(node))
 
 
 def kind(node: yaml.Node) -> str:

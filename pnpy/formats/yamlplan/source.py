@@ -1,92 +1,25 @@
-"""From bytes to a checked YAML node tree, safely.
-
-Only `yaml.SafeLoader`'s composer runs: it builds nodes and never constructs Python objects,
-so loading a plan runs no code (libyaml's composer when PyYAML has it: fast, and it does not
-recurse in Python). Every node's mark carries the source name, so errors from data files point
-into those files. The tree is checked once for what the compiler never wants to see: custom
-tags (`!x`, also the trap of an unquoted `!cond` guard), merge keys, recursive aliases, nesting
-deeper than MAX_DEPTH, and alias bombs (a tree that expands past a node or a text budget).
-"""
+"""Plan-side YAML files: the data files a plan refers to. The reader itself (limits, checks,
+located errors) is `pnpy.core.located_yaml`, shared with every other YAML file pnpy reads;
+its names are re-exported here for the plan compiler."""
 
 from __future__ import annotations
 
-import io
 from pathlib import Path
-from typing import Iterator
 
 import yaml
 
 from pnpy.core.diagnostics import Location, PlanError
-from pnpy.formats.yamlplan.nodes import fail
-
-STANDARD_TAG = "tag:yaml.org,2002:"
-CORE_TAGS = frozenset(STANDARD_TAG + t for t in ("str", "int", "float", "bool", "null", "seq", "map", "timestamp"))
-"""The tags a plan may carry (YAML's core types); `!!python/...` and friends are refused."""
-MAX_NODES = 200_000
-"""Nodes a document may expand to (aliases counted each time they are used)."""
-MAX_FILE_BYTES = 16 * 1024 * 1024
-MAX_EXPANDED_CHARS = 16 * 1024 * 1024
-"""Characters of scalar text a document may expand to (aliases counted each time): no more
-than a plan file may hold, so aliases cannot make a plan bigger than a file could."""
-MAX_DEPTH = 200
-"""How deep lists and mappings may nest; the compiler recurses on them."""
-
-_Loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
-
-
-def parse_yaml(data: bytes, source: str) -> yaml.Node | None:
-    """The single document in `data` as a node tree (None when it holds no document)."""
-    try:
-        text = data.decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
-        line = data[: exc.start].count(b"\n") + 1
-        col = exc.start - (data.rfind(b"\n", 0, exc.start) + 1) + 1
-        raise PlanError("not UTF-8 text", Location(source, line, col)) from None
-    try:
-        node = _compose(_Loader, text, source)
-    except yaml.YAMLError as exc:
-        raise _error(_python_error(text, source) or exc, text, source) from None
-    except RecursionError:
-        raise PlanError(f"YAML nests deeper than {MAX_DEPTH} levels", Location(source)) from None
-    if node is not None:
-        check_tree(node)
-    return node
-
-
-def _compose(loader_class: type, text: str, source: str) -> yaml.Node | None:
-    """One composer run; the constructor already reads and checks characters, so the caller
-    catches errors around all of it."""
-    loader = loader_class(_named(text, source))
-    try:
-        return loader.get_single_node()
-    finally:
-        loader.dispose()
-
-
-def _python_error(text: str, source: str) -> yaml.YAMLError | None:
-    """PyYAML's own wording of an error libyaml found (clearer, and the one the docs show)."""
-    if _Loader is yaml.SafeLoader:
-        return None
-    try:
-        _compose(yaml.SafeLoader, text, source)
-    except yaml.YAMLError as exc:
-        return exc
-    except RecursionError:
-        return None
-    return None
-
-
-def _error(exc: yaml.YAMLError, text: str, source: str) -> PlanError:
-    if isinstance(exc, yaml.MarkedYAMLError):
-        return _syntax_error(exc, source)
-    return _reader_error(exc, text, source)
-
-
-def _named(text: str, source: str) -> io.StringIO:
-    """The text as a stream named `source`: both composers take the marks' name from it."""
-    stream = io.StringIO(text)
-    stream.name = source  # type: ignore[misc]
-    return stream
+from pnpy.core.located_yaml import (  # noqa: F401  (re-exported)
+    CORE_TAGS,
+    MAX_DEPTH,
+    MAX_EXPANDED_CHARS,
+    MAX_FILE_BYTES,
+    MAX_NODES,
+    STANDARD_TAG,
+    check_tree,
+    fail,
+    parse_yaml,
+)
 
 
 def read_data_file(path: Path, shown: str, where: yaml.Node) -> yaml.Node:
@@ -99,81 +32,3 @@ def read_data_file(path: Path, shown: str, where: yaml.Node) -> yaml.Node:
     if node is None:
         raise PlanError("empty file", Location(shown, 1, 1))
     return node
-
-
-def _syntax_error(exc: yaml.MarkedYAMLError, source: str) -> PlanError:
-    mark = exc.problem_mark or exc.context_mark
-    problem = exc.problem or exc.context or "cannot read this YAML"
-    if "expected a single document" in (exc.context or ""):
-        problem = "a plan file holds one YAML document, found another (`---`)"
-    message = f"YAML syntax error: {problem}"
-    if exc.context and exc.problem and "single document" not in exc.context:
-        message += f" ({exc.context})"
-    if mark is None:
-        return PlanError(message, Location(source))
-    return PlanError(message, Location(source, mark.line + 1, mark.column + 1))
-
-
-def _reader_error(exc: yaml.YAMLError, text: str, source: str) -> PlanError:
-    position = getattr(exc, "position", None)
-    if position is None:
-        return PlanError(f"YAML error: {exc}", Location(source))
-    line = text.count("\n", 0, position) + 1
-    col = position - (text.rfind("\n", 0, position) + 1) + 1
-    character = getattr(exc, "character", None)
-    code = character if isinstance(character, int) else ord(character) if isinstance(character, str) and character else None
-    what = f"the character U+{code:04X}" if code is not None else "characters"
-    return PlanError(f"YAML error: {what} is not allowed in YAML (control characters, U+FFFE, U+FFFF)", Location(source, line, col))
-
-
-def check_tree(root: yaml.Node) -> None:
-    """Refuse custom tags, merge keys, recursive aliases, deep nesting and trees past the
-    node and text budgets (MAX_NODES, MAX_EXPANDED_CHARS)."""
-    nodes, chars = 0, 0
-    for node, depth in _walk(root):
-        nodes += 1
-        if nodes > MAX_NODES:
-            raise fail(f"the document expands to more than {MAX_NODES} nodes (aliases?)", node)
-        if depth > MAX_DEPTH and not isinstance(node, yaml.ScalarNode):
-            raise fail(f"steps and values nest deeper than {MAX_DEPTH} levels", node)
-        if node.tag not in CORE_TAGS and node.tag != STANDARD_TAG + "merge":
-            raise fail(_tag_message(node), node)
-        if isinstance(node, yaml.ScalarNode):
-            chars += len(node.value)
-            if chars > MAX_EXPANDED_CHARS:
-                raise fail(f"the document expands to more than {MAX_EXPANDED_CHARS >> 20} MiB of text (aliases?)", node)
-        elif isinstance(node, yaml.MappingNode):
-            for key, _ in node.value:
-                if key.tag == STANDARD_TAG + "merge":
-                    raise fail("YAML merge keys (<<) are not supported; use `define:` and `use:`", key)
-
-
-def _walk(root: yaml.Node) -> Iterator[tuple[yaml.Node, int]]:
-    """Every node with its depth, aliases followed each time they are used, without
-    recursion; a node inside itself (a recursive alias) is an error."""
-    inside: set[int] = set()
-    stack: list[tuple[yaml.Node, int, bool]] = [(root, 1, False)]
-    while stack:
-        node, depth, leaving = stack.pop()
-        if leaving:
-            inside.discard(id(node))
-            continue
-        yield node, depth
-        if isinstance(node, yaml.ScalarNode):
-            continue
-        if id(node) in inside:
-            raise fail("a YAML alias refers to a node that contains it", node)
-        inside.add(id(node))
-        stack.append((node, depth, True))
-        children = [n for pair in node.value for n in pair] if isinstance(node, yaml.MappingNode) else node.value
-        stack.extend((child, depth + 1, False) for child in reversed(children))
-
-
-def _tag_message(node: yaml.Node) -> str:
-    tag = node.tag
-    if isinstance(node, yaml.ScalarNode) and tag.startswith("!") and not tag.startswith("!!"):
-        return (
-            f'YAML read {tag!r} as a tag: quote it ("{tag} ...") or write `not {tag[1:]}`'
-            " (YAML tags are not part of the plan language)"
-        )
-    return f"YAML tag {tag!r} is not part of the plan language"

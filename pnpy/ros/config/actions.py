@@ -8,13 +8,13 @@ from __future__ import annotations
 from typing import Any
 
 from pnpy.core.diagnostics import Location
+from pnpy.core.located_yaml import Node
 from pnpy.ros.config.fields import declared_params, field_values, tables_of
 from pnpy.ros.config.model import FIELDS_KEY, FieldValue, RosActionBinding, RosConfig
 from pnpy.ros.config.results import result_tests, success_field
 from pnpy.ros.config.values import interface_type, qos_name, ros_name, seconds
 from pnpy.ros.interfaces import interface_parts
 from pnpy.runtime.actions.bindings import BindingError, no_unknown
-from pnpy.runtime.actions.located_yaml import Node
 from pnpy.runtime.actions.params import REQUIRED
 
 _ACTION_KEYS = {

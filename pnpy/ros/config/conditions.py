@@ -3,13 +3,13 @@
 
 from __future__ import annotations
 
+from pnpy.core.located_yaml import Node
 from pnpy.ros.config.model import EventsConfig, RosConfig, TopicCondition
 from pnpy.ros.config.results import check_test
 from pnpy.ros.config.values import ATOM, interface_type, qos_name, ros_name, seconds
 from pnpy.ros.expr import ExprError, parse_topic_test
 from pnpy.ros.interfaces import import_interface
 from pnpy.runtime.actions.bindings import BindingError, no_unknown
-from pnpy.runtime.actions.located_yaml import Node
 
 _CONDITION_KEYS = {"expr", "type", "stale", "qos"}
 _EVENTS_KEYS = {"topic", "ttl", "qos"}

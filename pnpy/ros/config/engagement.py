@@ -5,12 +5,12 @@ from __future__ import annotations
 
 from typing import Any
 
+from pnpy.core.located_yaml import Node
 from pnpy.ros.config.model import EngagementConfig, RosConfig
 from pnpy.ros.config.values import ABSENT, interface_type, qos_name, ros_name, seconds
 from pnpy.ros.expr import ExprError, parse_test
 from pnpy.ros.interfaces import InterfaceError, import_interface, resolve_field
 from pnpy.runtime.actions.bindings import BindingError, no_unknown
-from pnpy.runtime.actions.located_yaml import Node
 
 _ENGAGEMENT_KEYS = {"topic", "type", "field", "model", "rate", "device", "qos", "stale"}
 _IMAGE_TYPES = ("sensor_msgs/msg/Image", "sensor_msgs/msg/CompressedImage")

@@ -8,11 +8,11 @@ import re
 from typing import Any
 
 from pnpy.core.diagnostics import Location
+from pnpy.core.located_yaml import Node
 from pnpy.ros.config.model import TEMPLATE_REF, FieldValue
 from pnpy.ros.config.values import PARAM_NAME
 from pnpy.ros.interfaces import FieldInfo, InterfaceError, convert, resolve_field
 from pnpy.runtime.actions.bindings import BindingError, no_unknown
-from pnpy.runtime.actions.located_yaml import Node
 from pnpy.runtime.actions.params import REQUIRED
 
 _REF = re.compile(r"^\$([A-Za-z_][A-Za-z0-9_]*)(?:\.([A-Za-z_][A-Za-z0-9_]*))?$")

@@ -5,11 +5,11 @@
 from __future__ import annotations
 
 from pnpy.core.diagnostics import Location
+from pnpy.core.located_yaml import Node
 from pnpy.ros.config.values import ATOM
 from pnpy.ros.expr import ExprError, FieldTest, parse_test
 from pnpy.ros.interfaces import InterfaceError, fields_of, resolve_field
 from pnpy.runtime.actions.bindings import BindingError
-from pnpy.runtime.actions.located_yaml import Node
 
 
 def result_tests(n: Node, result_cls: type, label: str) -> list[tuple[str, FieldTest]]:

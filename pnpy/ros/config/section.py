@@ -3,13 +3,13 @@ its parser (`actions`, `conditions`, `engagement`)."""
 
 from __future__ import annotations
 
+from pnpy.core.located_yaml import Node
 from pnpy.ros.config.actions import parse_action
 from pnpy.ros.config.conditions import parse_condition, parse_events
 from pnpy.ros.config.engagement import parse_engagement
 from pnpy.ros.config.model import RosConfig
 from pnpy.ros.config.values import ABSENT, seconds
 from pnpy.runtime.actions.bindings import BindingError, no_unknown
-from pnpy.runtime.actions.located_yaml import Node
 
 _SECTION_KEYS = {"actions", "conditions", "events", "engagement", "server_timeout", "stale"}
 

@@ -9,9 +9,9 @@ import re
 from typing import Any
 
 from pnpy.core.guards import ATOM_PATTERN
+from pnpy.core.located_yaml import Node
 from pnpy.ros.interfaces import InterfaceError, import_interface
 from pnpy.runtime.actions.bindings import BindingError
-from pnpy.runtime.actions.located_yaml import Node
 
 QOS_NAMES = ("default", "sensor", "latched")
 _ROS_NAME = re.compile(r"^~?/?[A-Za-z_][A-Za-z0-9_]*(?:/[A-Za-z_][A-Za-z0-9_]*)*$")

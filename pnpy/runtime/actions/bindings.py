@@ -28,7 +28,7 @@ from pathlib import Path
 from typing import Any
 
 from pnpy.core.diagnostics import Location, PlanError, display_path
-from pnpy.runtime.actions.located_yaml import Node, YamlLocError, load_located
+from pnpy.core.located_yaml import Node, YamlLocError, load_located
 
 __all__ = ["BindingEntry", "BindingError", "Bindings", "ConditionsConfig", "load_bindings", "parse_bindings"]
 
