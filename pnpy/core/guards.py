@@ -258,13 +258,13 @@ class Not(Guard):
 
 def _check_items(kind: str, items: Any) -> tuple[Guard, ...]:
     """Operands of and/or as a tuple of at least two guards (what the prefix form needs)."""
-    items = tuple(items)
-    if len(items) < 2:
-        raise ValueError(f"{kind} needs at least two operands, got {len(items)}")
-    for item in items:
+    operands: tuple[Any, ...] = tuple(items)
+    if len(operands) < 2:
+        raise ValueError(f"{kind} needs at least two operands, got {len(operands)}")
+    for item in operands:
         if not isinstance(item, Guard):
             raise TypeError(f"{kind} operands must be Guards, got {item!r}")
-    return items
+    return operands
 
 
 @dataclass(frozen=True)

@@ -92,7 +92,8 @@ def _compose(loader_class: type, text: str, source: str) -> yaml.Node | None:
     catches errors around all of it."""
     loader = loader_class(_named(text, source))
     try:
-        return loader.get_single_node()
+        node: yaml.Node | None = loader.get_single_node()
+        return node
     finally:
         loader.dispose()
 
@@ -119,7 +120,7 @@ def _error(exc: yaml.YAMLError, text: str, source: str) -> PlanError:
 def _named(text: str, source: str) -> io.StringIO:
     """The text as a stream named `source`: both composers take the marks' name from it."""
     stream = io.StringIO(text)
-    stream.name = source  # type: ignore[misc]
+    stream.name = source
     return stream
 
 

@@ -325,6 +325,7 @@ class PlanBuilder:
 
 def action_name_parts(executable: str) -> tuple[str | None, str, list[str]]:
     """Split `robot#action_p1_p2` into (robot, action, params) by PNP's naming convention."""
+    robot: str | None
     robot, hash_, rest = executable.partition("#")
     if not hash_:
         robot, rest = None, executable

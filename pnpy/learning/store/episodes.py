@@ -443,7 +443,7 @@ class EpisodeStore:
             f" FROM episodes AS e WHERE {where} ORDER BY e.id",
             params,
         )
-        return [Episode(*row[:6], meta=json.loads(row[6])) for row in rows]
+        return [_episode(row) for row in rows]
 
     def episode(self, episode_id: int) -> Episode:
         """One episode by id (StoreError if there is none)."""
@@ -453,7 +453,7 @@ class EpisodeStore:
         )
         if not rows:
             raise StoreError(f"{self._path}: no episode {episode_id}")
-        return Episode(*rows[0][:6], meta=json.loads(rows[0][6]))
+        return _episode(rows[0])
 
     def count_episodes(
         self, plan: str | None = None, policy: str | None = None, completed_only: bool = False
@@ -472,6 +472,7 @@ class EpisodeStore:
         """
         first, second = key
         last: tuple[Any, Any] | None = None
+        extra: tuple[Any, ...]
         while True:
             after, extra = "", ()
             if last is not None:
@@ -544,3 +545,9 @@ class EpisodeStore:
         Copying the .db file by hand can miss commits still in its -wal file.
         """
         return backup_file(self._path, self._live, self._lock, dest)
+
+
+def _episode(row: tuple[Any, ...]) -> Episode:
+    """An `Episode` from a row of (id, plan, policy, started_at, ended_at, outcome, meta JSON)."""
+    eid, plan, policy, started_at, ended_at, outcome, meta = row
+    return Episode(eid, plan, policy, started_at, ended_at, outcome, meta=json.loads(meta))
