@@ -24,7 +24,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def cmd_space(args: argparse.Namespace) -> int:
-    from pnpy.learning.mdp import LEVELS, load_deployment
+    from pnpy.core.levels import LEVELS
+    from pnpy.learning.mdp import load_deployment
 
     dep = load_deployment(args.plans, horizon_override=args.horizon)
     table = dep.successor_table()
@@ -43,7 +44,8 @@ def cmd_space(args: argparse.Namespace) -> int:
                     "admissible_pairs": pairs,
                     "horizon": dep.horizon,
                     "successors": {
-                        a: {"always": sorted(r.always, key=dep.action_id.get), "conditional": sorted(r.conditional, key=dep.action_id.get),
+                        a: {"always": sorted(r.always, key=dep.action_id.get),
+                            "conditional": sorted(r.conditional, key=dep.action_id.get),
                             "plans": {b: sorted(ps) for b, ps in r.plans.items()}}
                         for a, r in table.items()
                     },

@@ -24,7 +24,7 @@ __all__ = ["PlanDefaults", "StaticChoice", "choice_point_of", "static_default"]
 _POINT_OF: dict[int, tuple[object, dict[int, ChoicePointSpec]]] = {}
 
 
-def choice_point_of(choice: "Choice") -> ChoicePointSpec | None:
+def choice_point_of(choice: Choice) -> ChoicePointSpec | None:
     """The plan's choice point whose options the conflict's candidates are (None: no such point)."""
     plan = choice.executor.plan
     cached = _POINT_OF.get(id(plan))
@@ -39,7 +39,7 @@ def choice_point_of(choice: "Choice") -> ChoicePointSpec | None:
     return None
 
 
-def static_default(choice: "Choice") -> int | None:
+def static_default(choice: Choice) -> int | None:
     """The plan's default candidate for a conflict among a choice point's options, if any
     (None: document order)."""
     cp = choice_point_of(choice)
@@ -62,10 +62,10 @@ class StaticChoice:
 
     name = "static"
 
-    def __init__(self, default_of: Callable[["Choice"], int | None] | None = None) -> None:
+    def __init__(self, default_of: Callable[[Choice], int | None] | None = None) -> None:
         self._default_of = default_of or static_default
 
-    def choose(self, choice: "Choice") -> int:
+    def choose(self, choice: Choice) -> int:
         pick = self._default_of(choice)
         return pick if pick is not None else choice.candidates[0]
 

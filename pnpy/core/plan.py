@@ -99,7 +99,7 @@ class Plan:
     net: PetriNet
     places: list[PlanPlace]
     transitions: list[PlanTransition]
-    subplans: dict[str, "Plan"] = field(default_factory=dict)
+    subplans: dict[str, Plan] = field(default_factory=dict)
     warnings: list[Diagnostic] = field(default_factory=list)
     comments: list[tuple[str, tuple[float, float] | None]] = field(default_factory=list)
     choice_points: list[ChoicePointSpec] = field(default_factory=list)
@@ -328,6 +328,7 @@ class PlanBuilder:
 
 def action_name_parts(executable: str) -> tuple[str | None, str, list[str]]:
     """Split `robot#action_p1_p2` into (robot, action, params) by PNP's naming convention."""
+    robot: str | None
     robot, hash_, rest = executable.partition("#")
     if not hash_:
         robot, rest = None, executable

@@ -22,10 +22,10 @@ from dataclasses import dataclass, replace
 from typing import Callable, Iterable, Sequence
 
 from pnpy.learning.space import ActionGraph, action_graph, horizon, option_starts, return_bounds, successor_table
+from pnpy.core.levels import LEVELS
 from pnpy.core.plan import Plan
 from pnpy.core.plan_meta import LearningSpec
 
-LEVELS = ("LOW", "MEDIUM", "HIGH")
 NO_TERMINAL = "none"
 
 ConditionValue = Callable[[str], "bool | None"]

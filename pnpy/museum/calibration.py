@@ -29,9 +29,10 @@ from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 
 from pnpy.core.diagnostics import PlanError
+from pnpy.core.levels import HIGH, LEVELS, LOW, MEDIUM, level_of
 from pnpy.museum.exhibits import ExhibitMap, load_exhibits
 from pnpy.museum.trace import TourTrace
-from pnpy.museum.visitor import DEFAULT_MODEL, LEVELS, VisitorModel, level_of, visitor_model_for_map
+from pnpy.museum.visitor import DEFAULT_MODEL, VisitorModel, visitor_model_for_map
 from pnpy.report.metrics import Share
 
 __all__ = [
@@ -60,10 +61,10 @@ _RULES: dict[str, Callable[[str | None, bool], bool]] = {
     "asked": lambda level, asked: asked,
     "always": lambda level, asked: True,
     "never": lambda level, asked: False,
-    "engaged": lambda level, asked: level in ("MEDIUM", "HIGH"),
-    "high": lambda level, asked: level == "HIGH",
-    "asked_or_high": lambda level, asked: asked or level == "HIGH",
-    "asked_and_engaged": lambda level, asked: asked and level in ("MEDIUM", "HIGH"),
+    "engaged": lambda level, asked: level in (MEDIUM, HIGH),
+    "high": lambda level, asked: level == HIGH,
+    "asked_or_high": lambda level, asked: asked or level == HIGH,
+    "asked_and_engaged": lambda level, asked: asked and level in (MEDIUM, HIGH),
 }
 MORE_RULES: tuple[str, ...] = tuple(_RULES)
 
@@ -329,8 +330,8 @@ def statistics(results: Sequence[SimTour]) -> CalibrationStats:
         engagement_mean=sum(all_means) / len(all_means) if all_means else float("nan"),
         continuation_by_stop=_tally((s.stop, s.continued) for s in stops),
         continuation=_tally(((s.stop, s.level), s.continued) for s in stops if s.level is not None),
-        first_low=_tally((0, s.continued) for s in first if s.level == "LOW").get(0, Share(0, 0)),
-        first_other=_tally((0, s.continued) for s in first if s.level != "LOW").get(0, Share(0, 0)),
+        first_low=_tally((0, s.continued) for s in first if s.level == LOW).get(0, Share(0, 0)),
+        first_other=_tally((0, s.continued) for s in first if s.level != LOW).get(0, Share(0, 0)),
         dropout_by_level=_tally((s.level, not s.continued) for s in stops if s.level is not None),
         ask_more=_tally(((k, lv), a) for r in results for k, lv, a in r.asked if lv is not None),
         level_shares={lv: levels.count(lv) / max(1, len(levels)) for lv in LEVELS},
@@ -356,9 +357,9 @@ def format_statistics(s: CalibrationStats) -> str:
         f"ended rate:             {100 * s.ended_rate:.1f}%   (reached endTour at all)",
         f"exhibits described:     {s.exhibits_mean:.2f} per tour",
         f"engagement mean:        {s.engagement_mean:.3f}",
-        "continuation after stop 1: LOW {} (n={}), MEDIUM/HIGH {} (n={}), gap {:.1f} points   [paper: about 20]".format(
-            _pct(s.first_low.share), s.first_low.n, _pct(s.first_other.share), s.first_other.n, 100 * s.first_stop_gap
-        ),
+        f"continuation after stop 1: LOW {_pct(s.first_low.share)} (n={s.first_low.n}),"
+        f" MEDIUM/HIGH {_pct(s.first_other.share)} (n={s.first_other.n}),"
+        f" gap {100 * s.first_stop_gap:.1f} points   [paper: about 20]",
         "drop-out before the next stop by level: "
         + ", ".join(f"{lv} {_pct(sh.share)} (n={sh.n})" for lv, sh in s.dropout_by_level.items()),
         f"drop-outs pressing stop: {_pct(s.stopped_share)} (the rest walk away); during: "

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from pnpy.core.diagnostics import Location, PlanError
-from pnpy.runtime.actions.located_yaml import Node, load_located
+from pnpy.core.located_yaml import Node, load_located
 
 __all__ = [
     "ACTION_KINDS",
@@ -181,7 +181,9 @@ _EXHIBIT_KEYS = {"id", "name", "position", "words", "more_words", "appeal"}
 def _unknown(node: Node, allowed: set[str], what: str) -> None:
     for key, child in node.value.items():
         if key not in allowed:
-            raise ExhibitError(f"unknown key {key!r} in {what}; allowed: {', '.join(sorted(allowed))}", child.key_loc or child.loc)
+            raise ExhibitError(
+                f"unknown key {key!r} in {what}; allowed: {', '.join(sorted(allowed))}", child.key_loc or child.loc
+            )
 
 
 def _number(node: Node | None, what: str, where: Location, *, positive: bool = True, default: float | None = None) -> float:

@@ -31,10 +31,10 @@ import math
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 
+from pnpy.core.levels import LEVELS
 from pnpy.learning.store import ActionEngagement, EpisodeStore, Step
 
 __all__ = [
-    "LEVELS",
     "Exploration",
     "PhaseStats",
     "ReportError",
@@ -54,7 +54,6 @@ __all__ = [
     "weekly_series",
 ]
 
-LEVELS: tuple[str, ...] = ("LOW", "MEDIUM", "HIGH")
 STATIC_PHASES = frozenset({"static", "verification"})
 WEEK_SECONDS = 7 * 24 * 3600.0
 
@@ -451,7 +450,11 @@ def _tally(items: Iterable[tuple[str, tuple[int, str], bool]]) -> dict[str, dict
         c = counts.setdefault(group, {}).setdefault(key, [0, 0])
         c[0] += int(hit)
         c[1] += 1
-    return {g: {k: Share(*v) for k, v in sorted(cells.items(), key=lambda kv: (kv[0][0], LEVELS.index(kv[0][1])))} for g, cells in counts.items()}
+
+    def order(kv: tuple[tuple[int, str], list[int]]) -> tuple[int, int]:
+        return kv[0][0], LEVELS.index(kv[0][1])
+
+    return {g: {k: Share(*v) for k, v in sorted(cells.items(), key=order)} for g, cells in counts.items()}
 
 
 def describe_more_share(source: Source, group: Grouping = condition_of) -> dict[str, dict[tuple[int, str], Share]]:
