@@ -119,7 +119,8 @@ def _spread(values: list[float]) -> str:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--configs", nargs="+", default=["{}"], help="JSON objects of LearnerConfig fields ('{}': the defaults)")
-    ap.add_argument("--model", default="pnpy.museum.visitor:DefaultVisitorModel", help="visitor model 'module:Class' or 'file.py:Class'")
+    ap.add_argument("--model", default="pnpy.museum.visitor:DefaultVisitorModel",
+                    help="visitor model 'module:Class' or 'file.py:Class'")
     ap.add_argument("--exhibits", help="exhibit map (default: the museum's)")
     ap.add_argument("--plan", help="tour plan (default: plans/museum/tour.yaml)")
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3])

@@ -18,13 +18,13 @@ space is never materialised.
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, replace
-from typing import Callable, Iterable, Sequence
 
-from pnpy.learning.space import ActionGraph, action_graph, horizon, option_starts, return_bounds, successor_table
 from pnpy.core.levels import LEVELS
 from pnpy.core.plan import Plan
 from pnpy.core.plan_meta import LearningSpec
+from pnpy.learning.space import ActionGraph, action_graph, horizon, option_starts, return_bounds, successor_table
 
 NO_TERMINAL = "none"
 

@@ -21,8 +21,9 @@ policy chose it.
 from __future__ import annotations
 
 import random
+from collections.abc import Callable
 from dataclasses import dataclass, replace
-from typing import Any, Callable, Protocol
+from typing import Any, Protocol
 
 from pnpy.core.choice_defaults import PlanDefaults, StaticChoice, choice_point_of, static_default
 from pnpy.core.executor import ActionEvent, Choice, Executor, PlanEnded, TransitionFired
@@ -214,7 +215,7 @@ class LearningSession:
         return ep.steps
 
     @property
-    def episode(self) -> "_Episode | None":
+    def episode(self) -> _Episode | None:
         return self._episode
 
     # -- rewards and choices --------------------------------------------------------------

@@ -22,7 +22,7 @@ import math
 import operator
 import random
 from collections.abc import Callable, Iterable, Sequence
-from typing import Any, Union
+from typing import Any
 
 import numpy as np
 
@@ -116,7 +116,7 @@ class UCBVI:
         sigma: float = 20.0,
         seed: int | None = 0,
         optimistic_init: bool = True,
-        reward: Union[str, RewardFn] = "observed",
+        reward: str | RewardFn = "observed",
         stage_counts: bool = False,
         cap_q: bool = True,
         bonus: str = "hoeffding",
@@ -189,8 +189,8 @@ class UCBVI:
     @classmethod
     def paper(
         cls, n_states: int, n_actions: int, horizon: int, sigma: float = 20.0, seed: int | None = 0,
-        reward: Union[str, RewardFn] = "observed",
-    ) -> "UCBVI":
+        reward: str | RewardFn = "observed",
+    ) -> UCBVI:
         """The paper's configuration: untried pairs at Q = 0, one set of counts per stage, Q not
         capped, the Hoeffding-style bonus."""
         return cls(

@@ -19,9 +19,9 @@ Actions, sensing, sub-plans and waits are in `actions.py`, choice points in `cho
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable
 
 import yaml
 

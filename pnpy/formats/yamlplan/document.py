@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import fnmatch
 from pathlib import Path
+
 import yaml
 
 from pnpy.core.diagnostics import Location, PlanError
@@ -55,7 +56,6 @@ from pnpy.formats.yamlplan.template import (
     read_defines,
     read_instances,
 )
-
 
 DATA_SUFFIXES = (".data.yaml", ".data.yml")
 """Files with these endings hold template data, never a plan (tools should skip them)."""
