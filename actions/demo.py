@@ -73,9 +73,9 @@ class Goto(Action):
                 self.kb.set(f"at_{self.args.target}", True)
             self.succeed()
 
-    def on_stop(self, reason: str) -> None:
-        if reason != "finished":
-            self.log.info("goto %s: stopping the base (%s)", self.args.target, reason)
+    def on_stop(self, status: str, reason: str | None) -> None:
+        if status != "finished":
+            self.log.info("goto %s: stopping the base (%s)", self.args.target, reason or status)
 
 
 class GotoPose(Action):

@@ -21,6 +21,9 @@ import re
 from dataclasses import dataclass
 from typing import Callable
 
+from pnpy.core.executor import ActionEvent
+from pnpy.core.states import EventKind
+
 __all__ = ["ActionClock", "Builtin", "parse_builtin"]
 
 _TIMEOUT = re.compile(r"^timeout_(.+)_(\d+(?:\.\d+)?)$")
@@ -56,6 +59,10 @@ def parse_builtin(atom: str) -> Builtin | None:
     return None
 
 
+_RUNS = frozenset({EventKind.START, EventKind.RESUME})
+_STOPS = frozenset({EventKind.END, EventKind.INTERRUPT, EventKind.FAIL})
+
+
 def _action_part(name: str) -> str:
     return name.rpartition("#")[2].split("_", 1)[0]
 
@@ -68,15 +75,15 @@ class ActionClock:
         self._running: dict[tuple[str, int], tuple[str, float]] = {}
 
     def on_event(self, event: object) -> None:
-        """Track ``start``/``resume`` (running from now) and ``end``/``interrupt``/``fail``/``error``."""
-        kind = getattr(event, "kind", None)
-        if kind is None or not hasattr(event, "place"):
+        """Track ``start``/``resume`` (running from now) and ``end``/``interrupt``/``fail``
+        (no longer running) from the executor's `ActionEvent`s; other events are ignored."""
+        if not isinstance(event, ActionEvent):
             return
-        key = (event.plan, event.place)  # type: ignore[attr-defined]
-        if kind in ("start", "resume"):
-            self._running[key] = (event.action, self._now())  # type: ignore[attr-defined]
-        elif kind in ("end", "interrupt", "fail"):
-            self._running.pop(key, None)
+        kind = event.kind
+        if kind in _RUNS:
+            self._running[(event.plan, event.place)] = (event.action, self._now())
+        elif kind in _STOPS:
+            self._running.pop((event.plan, event.place), None)
 
     def clear(self) -> None:
         self._running.clear()

@@ -3,11 +3,24 @@
 The executor drives executables through PNP's calls (start, step, end, interrupt, resume,
 fail) and reads two internal conditions from them (`finished`, `failed`). Richer action
 classes (with parameters, timeouts and a lifecycle state machine) adapt to this protocol.
+
+Every hook the executor and the monitor hub call is declared in `Executable` and has a no-op
+default in `ExecutableBase`: derive from it and write only what the executable needs. The
+optional ones are ``mark_failed`` (the executor caught an exception from the executable),
+``reason`` (why it failed), ``exit_status()`` (how it left its place, for monitors) and
+``params`` (its parameters, for monitors). A factory may derive from `ExecutableFactoryBase`,
+whose ``for_subplan`` the executor calls to make the factory of a sub-plan.
 """
 
 from __future__ import annotations
 
-from typing import Callable, Protocol, runtime_checkable
+from types import MappingProxyType
+from typing import TYPE_CHECKING, Any, Callable, Mapping, Protocol, runtime_checkable
+
+from pnpy.core.states import ActionState
+
+if TYPE_CHECKING:
+    from pnpy.core.plan import Plan
 
 
 @runtime_checkable
@@ -34,12 +47,116 @@ class Executable(Protocol):
     @property
     def failed(self) -> bool: ...
 
+    @property
+    def reason(self) -> str | None:
+        """Why it failed, when it says (None otherwise)."""
+        ...
+
+    def mark_failed(self, reason: str, exc: BaseException | None = None) -> None:
+        """The executor caught ``exc`` from this executable: fail with ``reason``."""
+        ...
+
+    def exit_status(self) -> tuple[str, str | None]:
+        """(status, reason) as it leaves its place: finished | failed | ended, and why."""
+        ...
+
+    @property
+    def params(self) -> Mapping[str, Any]:
+        """Its parameters, as monitors report them."""
+        ...
+
+
+_NO_PARAMS: Mapping[str, Any] = MappingProxyType({})
+
+
+class ExecutableBase:
+    """No-op defaults for every hook of `Executable`: an executable that does nothing, never
+    finishes and never fails. Subclasses override what they need."""
+
+    name: str = "?"
+    reason: str | None = None
+    finished: bool = False
+    failed: bool = False
+    params: Mapping[str, Any] = _NO_PARAMS
+
+    def start(self) -> None:
+        pass
+
+    def step(self) -> None:
+        pass
+
+    def end(self) -> None:
+        pass
+
+    def interrupt(self) -> None:
+        pass
+
+    def resume(self) -> None:
+        pass
+
+    def fail(self) -> None:
+        pass
+
+    def mark_failed(self, reason: str, exc: BaseException | None = None) -> None:
+        """Nothing to record by default (the executor reports the exception as an `error` event)."""
+
+    def exit_status(self) -> tuple[str, str | None]:
+        """From ``finished``/``failed``; ``ended`` when neither (no reason: monitors of plain
+        executables never said why; `BoundAction` and sub-plans say)."""
+        if self.finished:
+            return ActionState.FINISHED, None
+        if self.failed:
+            return ActionState.FAILED, None
+        return ActionState.ENDED, None
+
+
+def exit_status_of(ex: Any) -> tuple[str, str | None]:
+    """(status, reason) of any executable as it leaves its place: `ExecutableBase.exit_status`,
+    or, for a plain object that only has ``finished``/``failed``, read from those."""
+    if isinstance(ex, ExecutableBase):
+        return ex.exit_status()
+    try:
+        if ex.finished:
+            return ActionState.FINISHED, None
+        if ex.failed:
+            return ActionState.FAILED, None
+    except Exception:
+        pass
+    return ActionState.ENDED, None
+
 
 ExecutableFactory = Callable[[str, int], Executable]
 """Makes the executable for (action name, action place index)."""
 
 
-class ScriptedExecutable:
+@runtime_checkable
+class SubplanFactory(Protocol):
+    """A factory that makes its own factory for a sub-plan's action places."""
+
+    def __call__(self, name: str, place: int) -> Executable: ...
+
+    def for_subplan(self, name: str, plan: Plan) -> ExecutableFactory: ...
+
+
+class ExecutableFactoryBase:
+    """A factory class: ``__call__(name, place)``, and ``for_subplan`` (default: itself)."""
+
+    def __call__(self, name: str, place: int) -> Executable:
+        raise NotImplementedError
+
+    def for_subplan(self, name: str, plan: Plan) -> ExecutableFactory:
+        """The factory for sub-plan ``name``'s places; the same factory by default."""
+        return self
+
+
+def subplan_factory(factory: ExecutableFactory, name: str, plan: Plan) -> ExecutableFactory:
+    """``factory.for_subplan(name, plan)`` where the factory declares it, else ``factory``."""
+    if isinstance(factory, ExecutableFactoryBase) or isinstance(factory, SubplanFactory):
+        return factory.for_subplan(name, plan)
+    return factory
+
+
+class ScriptedExecutable(ExecutableBase):
     """A fake action that finishes after a fixed number of steps (the dry-run model), or
     fails after them when `fails` (reason `scripted`)."""
 
@@ -85,11 +202,18 @@ def scripted_factory(
 ) -> ExecutableFactory:
     """A factory of ScriptedExecutables with per-name durations; a name in `failures` fails
     after that many steps instead of finishing."""
-    failing = failures or {}
+    return ScriptedFactory(durations, default, failures)
 
-    def make(name: str, place: int) -> Executable:
-        if name in failing:
-            return ScriptedExecutable(name, failing[name], fails=True)
-        return ScriptedExecutable(name, durations.get(name, default))
 
-    return make
+class ScriptedFactory(ExecutableFactoryBase):
+    """See `scripted_factory`."""
+
+    def __init__(self, durations: dict[str, int], default: int = 2, failures: dict[str, int] | None = None) -> None:
+        self.durations = durations
+        self.default = default
+        self.failures = failures or {}
+
+    def __call__(self, name: str, place: int) -> Executable:
+        if name in self.failures:
+            return ScriptedExecutable(name, self.failures[name], fails=True)
+        return ScriptedExecutable(name, self.durations.get(name, self.default))

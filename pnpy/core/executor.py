@@ -20,31 +20,63 @@ See docs/semantics.md (§2 one step, §2.1 choice points, §3 goal and fail, §4
 from __future__ import annotations
 
 import logging
-
 from dataclasses import dataclass
-from typing import Callable, Iterable, Protocol
+from operator import methodcaller
+from typing import Any, Callable, Iterable, Protocol
 
 from pnpy.core.choice_defaults import PlanDefaults
-from pnpy.core.executable import Executable, ExecutableFactory
+from pnpy.core.executable import Executable, ExecutableBase, ExecutableFactory, subplan_factory
 from pnpy.core.plan import Plan, PlanTransition
+from pnpy.core.states import ActionState, EventKind, Outcome, PlanStatus
 from pnpy.petri.net import TokenGame
 
 log = logging.getLogger("pnpy.executor")
 
-RUNNING, GOAL, FAIL = "running", "goal", "fail"
-FAILED_OUTCOME = "failed"
+RUNNING, GOAL, FAIL = PlanStatus.RUNNING, PlanStatus.GOAL, PlanStatus.FAIL
+FAILED_OUTCOME = Outcome.FAILED
 """The outcome of a plan ended by an action failure that nothing in the net handles."""
+START, END, INTERRUPT, RESUME, FAIL_CALL, RELEASE, ERROR = (
+    EventKind.START,
+    EventKind.END,
+    EventKind.INTERRUPT,
+    EventKind.RESUME,
+    EventKind.FAIL,
+    EventKind.RELEASE,
+    EventKind.ERROR,
+)
+FINISHED_STATE, FAILED_STATE, ENDED_STATE = ActionState.FINISHED, ActionState.FAILED, ActionState.ENDED
+_CALLERS: dict[str, Callable[[Any], Any]] = {k: methodcaller(k.value) for k in (START, END, INTERRUPT, RESUME, FAIL_CALL)}
+"""kind -> the call of that executable method (``start`` -> ``ex.start()``)."""
 UNHANDLED_FAILURE_MODES = ("fail", "wait")
 """What an unhandled action failure does: end the plan (default), or leave it waiting."""
 
 
 class ConditionSource(Protocol):
-    """Where external atoms get their value: True, False, or None for unknown."""
+    """Where external atoms get their value: True, False, or None for unknown.
+
+    ``begin_step(step)`` is called at the start of every step, before any guard is read (a
+    knowledge base freezes its values for the step there); `ConditionsBase` has it as a no-op."""
 
     def value(self, atom: str) -> bool | None: ...
 
+    def begin_step(self, step: int) -> None: ...
 
-class NoConditions:
+
+class ConditionsBase:
+    """No-op defaults for `ConditionSource`: every atom unknown, nothing to do per step."""
+
+    def value(self, atom: str) -> bool | None:
+        return None
+
+    def begin_step(self, step: int) -> None:
+        pass
+
+
+def _no_begin_step(step: int) -> None:
+    pass
+
+
+class NoConditions(ConditionsBase):
     """Every external atom is false (the dry-run default)."""
 
     def value(self, atom: str) -> bool | None:
@@ -56,7 +88,9 @@ class ActionEvent:
     """A call made on an executable."""
 
     step: int
-    kind: str  # start | end | interrupt | resume | fail
+    kind: EventKind
+    """start | end | interrupt | resume | fail (PNP's calls), release (the action's place lost
+    its token without a call, or the plan ended in strict mode), error (it raised)."""
     action: str
     place: int
     plan: str
@@ -138,14 +172,14 @@ class Executor:
     ) -> None:
         self.plan = plan
         self.factory = factory
-        self.conditions: ConditionSource = conditions or NoConditions()
+        self.conditions = conditions or NoConditions()
         self.policy: ChoicePolicy = policy or PlanDefaults()
         self.strict = strict
         self.observers: list[Observer] = list(observers)
         self.path = path or plan.name
         self.game = TokenGame(plan.net)
         self.step_count = 0
-        self.status = RUNNING
+        self.status: PlanStatus = RUNNING
         self.outcome: str | None = None
         self.running: dict[int, Executable] = {}
         self.suspended: dict[int, Executable] = {}
@@ -158,10 +192,29 @@ class Executor:
             raise ValueError(f"unhandled_failure must be one of {UNHANDLED_FAILURE_MODES}, got {self.unhandled_failure!r}")
         self._fail_handled = failure_handled_places(plan)
         self._stop_calls = [_stopped_places(t) for t in plan.transitions]
+        subplans = plan.subplans
+        self._calls: list[tuple[tuple[EventKind, str, int, bool], ...]] = [
+            tuple((EventKind(c.kind), c.action, p, c.action in subplans) for c in t.calls for p in c.places)
+            for t in plan.transitions
+        ]
+        """Per transition: its calls, one per place, in order: (kind, action, place, sub-plan?)."""
         self.failure: tuple[str, str | None] | None = None
         """(action, reason) when the plan ended because of an unhandled action failure."""
 
     # -- public ---------------------------------------------------------------------------
+
+    @property
+    def conditions(self) -> ConditionSource:
+        return self._conditions
+
+    @conditions.setter
+    def conditions(self, source: ConditionSource) -> None:
+        self._conditions = source
+        # Resolved here, once: a source written before `ConditionsBase` may lack begin_step.
+        if isinstance(source, ConditionsBase):
+            self._begin_step: Callable[[int], None] = source.begin_step
+        else:
+            self._begin_step = getattr(source, "begin_step", None) or _no_begin_step
 
     @property
     def marking(self) -> list[int]:
@@ -190,32 +243,36 @@ class Executor:
         k = self.step_count
         if self.observers:
             self._emit(StepStarted(k, self.path))
-        begin = getattr(self.conditions, "begin_step", None)
-        if begin is not None:
-            begin(k)
+        self._begin_step(k)
         self._cache.clear()
-        self._step_executables()
-        self._fire(self._fireable())
-        self._release_unmarked()
+        running = self.running
+        if running:
+            self._step_executables()
+        candidates = self._fireable()
+        if candidates:
+            self._fire(candidates)
+        if running:
+            self._release_unmarked()
         self._check_end()
-        if self.status == RUNNING and self.unhandled_failure == "fail":
+        if self.status == RUNNING and running and self.unhandled_failure == "fail":
             self._check_unhandled_failures()
         return self.status
 
-    def end_all(self, kind: str = "end", report: str | None = None) -> None:
+    def end_all(self, kind: str = END, report: str | None = None) -> None:
         """End (or interrupt) every running executable, e.g. when the plan ends or stops;
         each is reported as `report` (default: `kind`)."""
+        event = EventKind(report or kind)
         for place in list(self.running):
             ex = self.running.pop(place)
             self._call(ex, kind, place)
-            self._emit_action(report or kind, ex.name, place)
+            self._emit_action(event, ex.name, place)
         self.suspended.clear()
 
-    def stop(self, outcome: str = "stopped") -> None:
+    def stop(self, outcome: str = Outcome.STOPPED) -> None:
         """Stop from outside: interrupt running actions and end as a fail with `outcome`."""
         if self.status != RUNNING:
             return
-        self.end_all("interrupt")
+        self.end_all(INTERRUPT)
         self.status = FAIL
         self.outcome = outcome
         self._emit(PlanEnded(self.step_count, self.path, FAIL, outcome))
@@ -239,19 +296,19 @@ class Executor:
         return [t for t in self.game.enabled() if guards[t](lookups[t])]
 
     def _fire(self, candidates: list[int]) -> None:
-        if not candidates:
-            return
         chosen: dict[int, str] = {}
         if len(candidates) > 1:
             candidates = self._resolve_conflicts(candidates, chosen)
         game = self.game
+        calls = self._calls
         for t in candidates:
             if not game.is_enabled(t):
                 continue
             game.fire(t)
             if self.observers:
                 self._emit(TransitionFired(self.step_count, t, self.path, chosen.get(t)))
-            self._make_calls(self.plan.transitions[t])
+            for kind, action, place, sub in calls[t]:
+                self._apply(kind, action, place, sub)
 
     def _resolve_conflicts(self, candidates: list[int], chosen: dict[int, str]) -> list[int]:
         """Group candidates that share input places; let the policy pick each group's first."""
@@ -302,10 +359,11 @@ class Executor:
         cancelled) and reported as `release`, which is not one of PNP's trace events.
         """
         marking = self.game.marking
-        for place in [p for p in self.running if marking[p] == 0]:
-            ex = self.running.pop(place)
-            self._call(ex, "interrupt", place)
-            self._emit_action("release", ex.name, place)
+        running = self.running
+        for place in [p for p in running if marking[p] == 0]:
+            ex = running.pop(place)
+            self._call(ex, INTERRUPT, place)
+            self._emit_action(RELEASE, ex.name, place)
 
     def _check_end(self) -> None:
         marking = self.game.marking
@@ -324,7 +382,7 @@ class Executor:
         """Stop the actions still running when the plan ends: they did not finish, so each
         is interrupted (a robot goal is cancelled). Reported as `interrupt`; in strict mode as
         `release`, which is not a trace event, because upstream reports nothing for them."""
-        self.end_all("interrupt", "release" if self.strict else "interrupt")
+        self.end_all(INTERRUPT, RELEASE if self.strict else INTERRUPT)
 
     def _check_unhandled_failures(self) -> None:
         """End the plan as a fail when a marked action has failed and no transition of the
@@ -342,14 +400,14 @@ class Executor:
         if found is None:
             return
         place, ex = found
-        reason = getattr(ex, "reason", None)
+        reason = ex.reason if isinstance(ex, ExecutableBase) else getattr(ex, "reason", None)  # a plain object may lack it
         self.failure = (ex.name, reason if isinstance(reason, str) else None)
         self.status = FAIL
         self.outcome = FAILED_OUTCOME
         del self.running[place]
-        self._call(ex, "fail", place)  # acknowledged, as an `X.fail` transition would
-        self._emit_action("fail", ex.name, place)
-        self.end_all("interrupt")
+        self._call(ex, FAIL_CALL, place)  # acknowledged, as an `X.fail` transition would
+        self._emit_action(FAIL_CALL, ex.name, place)
+        self.end_all(INTERRUPT)
         self._emit(PlanEnded(self.step_count, self.path, FAIL, FAILED_OUTCOME, *self.failure))
 
     def _reached(self, targets: list[tuple[int, int]], marking: list[int]) -> int | None:
@@ -367,35 +425,40 @@ class Executor:
     # -- calls ----------------------------------------------------------------------------
 
     def _make_calls(self, tr: PlanTransition) -> None:
-        for call in tr.calls:
-            for place in call.places:
-                self._apply(call.kind, call.action, place)
+        for kind, action, place, sub in self._calls[tr.index]:
+            self._apply(kind, action, place, sub)
 
-    def _apply(self, kind: str, action: str, place: int) -> None:
-        if kind == "start":
-            old = self.running.pop(place, None)
+    def _apply(self, kind: EventKind, action: str, place: int, sub: bool = False) -> None:
+        running = self.running
+        if kind is START:
+            old = running.pop(place, None)
             if old is not None:
-                self._call(old, "interrupt")
-            self.suspended.pop(place, None)
+                self._call(old, INTERRUPT)
+            if self.suspended:
+                self.suspended.pop(place, None)
             ex = self._create(action, place)
             if ex is None:
                 return
-            self.running[place] = ex
-            self._call(ex, "start", place)
-        elif kind == "resume":
-            ex = self.suspended.pop(place, None) or self.running.get(place)
+            running[place] = ex
+            try:
+                ex.start()
+            except Exception as exc:
+                self._raised(ex, START, place, exc)
+        elif kind is RESUME:
+            ex = self.suspended.pop(place, None) or running.get(place)
             if ex is None:
                 return
-            self.running[place] = ex
-            self._call(ex, "resume", place)
+            running[place] = ex
+            self._call(ex, RESUME, place)
         else:
-            ex = self.running.pop(place, None)
+            ex = running.pop(place, None)
             if ex is None:
                 return
-            if kind == "interrupt":
+            if kind is INTERRUPT:
                 self.suspended[place] = ex
             self._call(ex, kind, place)
-        self._emit_action(kind, action, place)
+        if self.observers:
+            self._emit(ActionEvent(self.step_count, kind, action, place, self.path, sub))
 
     def _create(self, action: str, place: int) -> Executable | None:
         sub = self.plan.subplans.get(action)
@@ -412,21 +475,27 @@ class Executor:
         """Call `ex.<kind>()`; an exception never passes silently: it is logged and becomes an
         `error` event (and, for an action still on its place, a failure of that action)."""
         try:
-            getattr(ex, kind)()
+            _CALLERS[kind](ex)
         except Exception as exc:
-            log.warning("%s: %s.%s() raised %r", self.path, getattr(ex, "name", "?"), kind, exc)
-            if place is not None:
-                self._action_raised(place, ex, exc)
-            else:  # an executable already taken off its place (replaced, or the plan ended)
-                self._emit(ActionEvent(self.step_count, "error", getattr(ex, "name", "?"), -1, self.path, reason=repr(exc)))
+            self._raised(ex, kind, place, exc)
+
+    def _raised(self, ex: Executable, kind: str, place: int | None, exc: Exception) -> None:
+        log.warning("%s: %s.%s() raised %r", self.path, getattr(ex, "name", "?"), kind, exc)
+        if place is not None:
+            self._action_raised(place, ex, exc)
+        else:  # an executable already taken off its place (replaced, or the plan ended)
+            self._emit(ActionEvent(self.step_count, ERROR, getattr(ex, "name", "?"), -1, self.path, reason=repr(exc)))
 
     def _action_raised(self, place: int, ex: Executable | None, exc: Exception, name: str | None = None) -> None:
         """An action raised: record it as failed (the action layer refines this)."""
-        marker = getattr(ex, "mark_failed", None)
-        if marker is not None:
-            marker("exception", exc)
+        if isinstance(ex, ExecutableBase):
+            ex.mark_failed("exception", exc)
+        elif ex is not None:  # a plain executable, written before ExecutableBase: the hook is optional
+            marker = getattr(ex, "mark_failed", None)
+            if marker is not None:
+                marker("exception", exc)
         self._emit(
-            ActionEvent(self.step_count, "error", name or getattr(ex, "name", "?"), place, self.path, reason=repr(exc))
+            ActionEvent(self.step_count, ERROR, name or getattr(ex, "name", "?"), place, self.path, reason=repr(exc))
         )
 
     # -- conditions -----------------------------------------------------------------------
@@ -465,7 +534,7 @@ class Executor:
         for obs in self.observers:
             obs.on_event(event)
 
-    def _emit_action(self, kind: str, action: str, place: int) -> None:
+    def _emit_action(self, kind: EventKind, action: str, place: int) -> None:
         if self.observers:
             sub = action in self.plan.subplans
             self._emit(ActionEvent(self.step_count, kind, action, place, self.path, subplan=sub))
@@ -494,36 +563,23 @@ def _stopped_places(t: PlanTransition) -> tuple[frozenset[int], frozenset[int]]:
     return ends, interrupts
 
 
-class FailedExecutable:
+class FailedExecutable(ExecutableBase):
     """Stands in an action place whose executable could not be made: it has failed."""
 
     def __init__(self, name: str, reason: str) -> None:
         self.name = name
         self.reason = reason
 
-    def start(self) -> None: ...
-
-    def step(self) -> None: ...
-
-    def end(self) -> None: ...
-
-    def interrupt(self) -> None: ...
-
-    def resume(self) -> None: ...
-
-    def fail(self) -> None: ...
-
     finished = False
     failed = True
 
 
-class SubPlanExecutable:
+class SubPlanExecutable(ExecutableBase):
     """A sub-plan running in its parent's action place (docs/semantics.md §5)."""
 
     def __init__(self, parent: Executor, name: str, plan: Plan) -> None:
         self.name = name
-        for_subplan = getattr(parent.factory, "for_subplan", None)
-        factory = for_subplan(name, plan) if for_subplan is not None else parent.factory
+        factory = subplan_factory(parent.factory, name, plan)
         self.child = Executor(
             plan,
             factory,
@@ -547,18 +603,27 @@ class SubPlanExecutable:
         self.child.end_all()
 
     def interrupt(self) -> None:
-        self.child.end_all("interrupt")
+        self.child.end_all(INTERRUPT)
 
     def resume(self) -> None:
         pass
 
     def fail(self) -> None:
-        self.child.end_all("interrupt")
+        self.child.end_all(INTERRUPT)
+
+    def exit_status(self) -> tuple[str, str | None]:
+        """finished at the child's goal, failed (the child's outcome says why) at its fail."""
+        status = self.child.status
+        if status == GOAL:
+            return FINISHED_STATE, None
+        if status == FAIL:
+            return FAILED_STATE, self.child.outcome
+        return ENDED_STATE, None
 
     @property
-    def finished(self) -> bool:
+    def finished(self) -> bool:  # type: ignore[override]
         return self.child.status == GOAL
 
     @property
-    def failed(self) -> bool:
+    def failed(self) -> bool:  # type: ignore[override]
         return self.child.status == FAIL

@@ -254,8 +254,8 @@ class GoalAction(RosAction):
     def on_interrupt(self) -> None:
         self._drop()
 
-    def on_stop(self, reason: str) -> None:
-        if reason != "finished":
+    def on_stop(self, status: str, reason: str | None) -> None:
+        if status != "finished":
             self._drop()
             self._clear_feedback()  # a finished goal's last feedback stays readable
 
@@ -386,8 +386,8 @@ class ServiceCall(RosAction):
     def on_interrupt(self) -> None:
         self._drop()
 
-    def on_stop(self, reason: str) -> None:
-        if reason != "finished":
+    def on_stop(self, status: str, reason: str | None) -> None:
+        if status != "finished":
             self._drop()
 
     def _begin(self) -> None:

@@ -13,13 +13,13 @@ from dataclasses import dataclass, field
 from typing import IO
 
 from pnpy.core.executable import scripted_factory
-from pnpy.core.executor import ActionEvent, Executor, PlanEnded
+from pnpy.core.executor import ActionEvent, ConditionsBase, Executor, PlanEnded
 from pnpy.core.plan import Plan
 
 TRACE_EVENTS = ("start", "end", "interrupt", "resume", "fail")
 
 
-class WindowConditions:
+class WindowConditions(ConditionsBase):
     """Atoms true inside inclusive step windows, false otherwise (built-ins too)."""
 
     def __init__(self, windows: dict[str, list[tuple[int, int]]]) -> None:

@@ -14,6 +14,7 @@ log) so that the executor never crashes because of an action and the plan sees `
 
 from __future__ import annotations
 
+import inspect
 import logging
 import math
 from dataclasses import dataclass
@@ -22,15 +23,18 @@ from typing import Any, Callable, Mapping
 
 from pnpy.core.clock import Clock, VirtualClock
 from pnpy.core.diagnostics import Location
+from pnpy.core.executable import ExecutableBase, ExecutableFactoryBase
 from pnpy.core.plan import Plan, PlanPlace, action_name_parts
 from pnpy.runtime.actions.api import Action, ActionContext, ActionFailed
 from pnpy.runtime.actions.bindings import BindingEntry, BindingError, Bindings
 from pnpy.runtime.actions.lifecycle import (
+    ENDED,
     FAILED,
     FINISHED,
     IDLE,
     INTERRUPTED,
     RUNNING,
+    ActionState,
     Lifecycle,
 )
 from pnpy.runtime.actions.params import Args, ParamError, check_args, param_specs
@@ -42,6 +46,41 @@ DEFAULT_TIMEOUT = 600.0
 """Seconds an action may run when nobody said otherwise: nothing waits forever by accident."""
 
 log = logging.getLogger("pnpy.actions")
+
+STOPPED = "stopped"
+"""The reason given to ``on_stop(ENDED, reason)`` when the run stopped with the action paused."""
+
+_LOGGERS: dict[str, logging.Logger] = {}
+_LEGACY_ON_STOP: dict[type, bool] = {}
+
+
+def _logger(name: str) -> logging.Logger:
+    found = _LOGGERS.get(name)
+    if found is None:
+        found = _LOGGERS[name] = logging.getLogger(name)
+    return found
+
+
+def legacy_on_stop(cls: type) -> bool:
+    """Whether ``cls.on_stop`` is the one-argument form ``on_stop(reason)`` of earlier releases
+    (called with one string: ``finished``, ``ended``, ``stopped`` or the failure reason)."""
+    found = _LEGACY_ON_STOP.get(cls)
+    if found is None:
+        try:
+            params = list(inspect.signature(cls.on_stop).parameters.values())[1:]  # after self
+        except (TypeError, ValueError):
+            params = []
+        positional = [p for p in params if p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD)]
+        varargs = any(p.kind is p.VAR_POSITIONAL for p in params)
+        found = _LEGACY_ON_STOP[cls] = len(positional) == 1 and not varargs
+    return found
+
+
+def legacy_stop_reason(status: str, reason: str | None) -> str:
+    """The one string the one-argument ``on_stop(reason)`` was given for (status, reason)."""
+    if status == FAILED or (status == ENDED and reason):
+        return reason or "failed"
+    return str(status)
 
 
 @dataclass(frozen=True)
@@ -60,7 +99,7 @@ class ActionSpec:
     location: Location | None = None
 
 
-class BoundAction:
+class BoundAction(ExecutableBase):
     """One action instance in one action place, as the executor drives it."""
 
     def __init__(self, spec: ActionSpec, clock: Clock, kb: Any = None) -> None:
@@ -77,7 +116,7 @@ class BoundAction:
         self._segment: float | None = None
         self._run_time = 0.0
         self._stopped = False
-        self.log = logging.getLogger(f"pnpy.actions.{spec.action or spec.name}")
+        self.log = _logger(f"pnpy.actions.{spec.action or spec.name}")
 
     # -- the Executable protocol --------------------------------------------------------------
 
@@ -106,20 +145,23 @@ class BoundAction:
             self._fail_from(exc, "creating")
             return
         self.action.started_at = now
-        self._hook("on_start")
+        self._hook(self.action.on_start, "on_start")
 
     def step(self) -> None:
         """One plan step: apply reported outcomes, enforce the timeout, then ``on_step``."""
-        if self.life.state != RUNNING:
+        if self.life.state is not RUNNING:
             return
-        if self._apply_outcome():
+        action = self.action
+        if action is None:
+            return
+        if action._outcome is not None and self._apply_outcome():
             return
         timeout = self.spec.timeout
         if timeout is not None and self.run_time() >= timeout:
             self.log.warning("%s timed out after %.3g s: interrupting it", self.name, self.run_time())
             self._fail("timeout")
             return
-        if self._hook("on_step"):
+        if self._hook(action.on_step, "on_step") and action._outcome is not None:
             self._apply_outcome()
 
     def end(self) -> None:
@@ -127,7 +169,7 @@ class BoundAction:
         if self.life.state in (RUNNING, INTERRUPTED):
             self._pause_clock()
             self.life.trigger("end")
-            self._stop("ended")
+            self._stop(ENDED, None)
         else:
             self.life.trigger("end")
 
@@ -136,7 +178,8 @@ class BoundAction:
         if self.life.state == RUNNING:
             self._pause_clock()
             self.life.trigger("interrupt")
-            self._hook("on_interrupt")
+            if self.action is not None:
+                self._hook(self.action.on_interrupt, "on_interrupt")
         else:
             self.life.trigger("interrupt")
 
@@ -149,7 +192,7 @@ class BoundAction:
             if self.action is not None:
                 self.action.clear_outcome()
                 self.action.started_at = now
-            self._hook("on_resume")
+                self._hook(self.action.on_resume, "on_resume")
         else:
             self.life.trigger("resume")
 
@@ -171,25 +214,34 @@ class BoundAction:
         if self.life.state in (RUNNING, INTERRUPTED):
             self._pause_clock()
             self.life.trigger("end")
-            self._stop("stopped")
+            self._stop(ENDED, STOPPED)
 
     @property
-    def finished(self) -> bool:
-        return self.life.state == FINISHED
+    def finished(self) -> bool:  # type: ignore[override]
+        return self.life.state is FINISHED
 
     @property
-    def failed(self) -> bool:
-        return self.life.state == FAILED
+    def failed(self) -> bool:  # type: ignore[override]
+        return self.life.state is FAILED
 
     # -- for monitors ---------------------------------------------------------------------------
 
     @property
-    def state(self) -> str:
+    def state(self) -> ActionState:
         return self.life.state
 
     @property
-    def reason(self) -> str | None:
+    def reason(self) -> str | None:  # type: ignore[override]
         return self.life.reason
+
+    def exit_status(self) -> tuple[str, str | None]:
+        """The lifecycle state and the failure reason."""
+        return self.life.state, self.life.reason
+
+    @property
+    def params(self) -> Mapping[str, Any]:  # type: ignore[override]
+        """The checked parameters of this place."""
+        return self.spec.args
 
     @property
     def progress(self) -> float | None:
@@ -221,17 +273,17 @@ class BoundAction:
         self._pause_clock()
         if outcome.finished:
             self.life.trigger("succeed")
-            self._stop("finished")
+            self._stop(FINISHED, None)
         else:
             if outcome.error is not None:
                 self.log.error("%s failed with an exception", self.name, exc_info=outcome.error)
             self._fail(outcome.reason or "failed", outcome.error)
         return True
 
-    def _hook(self, name: str, *args: Any) -> bool:
+    def _hook(self, hook: Callable[[], Any], name: str) -> bool:
         """Call an action hook; a raise fails the action. True when the hook returned."""
         try:
-            getattr(self.action, name)(*args)
+            hook()
             return True
         except ActionFailed as exc:
             self._fail(exc.reason)
@@ -246,23 +298,27 @@ class BoundAction:
     def _fail(self, reason: str, exc: BaseException | None = None) -> None:
         if self.life.fail(reason, exc):
             self._pause_clock()
-            self._stop(reason)
+            self._stop(FAILED, reason)
 
-    def _stop(self, reason: str) -> None:
+    def _stop(self, status: ActionState, reason: str | None) -> None:
         """The action left ``running`` for good: record when, and let it clean up (once)."""
         if self._stopped:
             return
         self._stopped = True
         self.ended_at = self.clock.now()
-        if self.action is None:
+        action = self.action
+        if action is None:
             return
         try:
-            self.action.on_stop(reason)
+            if legacy_on_stop(type(action)):
+                action.on_stop(legacy_stop_reason(status, reason))  # type: ignore[call-arg]
+            else:
+                action.on_stop(status, reason)
         except Exception:
-            self.log.error("%s raised in on_stop(%r); ignored", self.name, reason, exc_info=True)
+            self.log.error("%s raised in on_stop(%s, %r); ignored", self.name, status, reason, exc_info=True)
 
 
-class ActionFactory:
+class ActionFactory(ExecutableFactoryBase):
     """The executor's factory: one fresh `BoundAction` per call, from the bound specs."""
 
     def __init__(

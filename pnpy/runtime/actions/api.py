@@ -128,11 +128,18 @@ class Action:
     def on_resume(self) -> None:
         """The plan resumed the action (``X.resume``)."""
 
-    def on_stop(self, reason: str) -> None:
-        """The action stopped for good: ``finished`` (it said so), ``ended`` (the plan cut it
-        short), ``stopped`` (the run was stopped), or the reason it failed: ``timeout``,
-        ``exception``, ``plan`` (an explicit ``X.fail``) or the reason it gave itself.
-        Cancel goals and release things here. Called once per instance."""
+    def on_stop(self, status: str, reason: str | None) -> None:
+        """The action stopped for good, with its final lifecycle state as ``status``:
+
+        * ``finished`` (it said so; ``reason`` None);
+        * ``ended``: the plan cut it short (``reason`` None), or the run was stopped while it
+          was paused (``reason`` ``stopped``);
+        * ``failed``, with ``reason`` ``timeout``, ``exception``, ``plan`` (an explicit
+          ``X.fail``) or the reason it gave itself.
+
+        Cancel goals and release things here. Called once per instance. (The one-argument form
+        ``on_stop(self, reason)`` of earlier releases is still called, with one string:
+        ``finished``, ``ended``, ``stopped`` or the failure reason.)"""
 
     # -- outcomes: callable from any thread ------------------------------------------------
 
@@ -166,6 +173,8 @@ class Action:
 
     def take_outcome(self) -> Outcome | None:
         """The pending outcome, cleared (the adapter calls this on the executor's thread)."""
+        if self._outcome is None:  # nothing reported: no need to take the lock to say so
+            return None
         with self._lock:
             outcome, self._outcome = self._outcome, None
             return outcome
@@ -221,7 +230,7 @@ class ThreadedAction(Action):
     def on_interrupt(self) -> None:
         self.cancelled.set()
 
-    def on_stop(self, reason: str) -> None:
+    def on_stop(self, status: str, reason: str | None) -> None:
         self.cancelled.set()
 
     def _launch(self) -> None:

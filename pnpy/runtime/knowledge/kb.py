@@ -27,6 +27,7 @@ from typing import Any, Iterable
 
 from pnpy.core.builtin_conditions import ActionClock, Builtin, parse_builtin
 from pnpy.core.clock import Clock, VirtualClock
+from pnpy.core.executor import ConditionsBase
 from pnpy.runtime.knowledge.sources import Source, guard_source
 
 __all__ = ["KnowledgeBase"]
@@ -36,7 +37,7 @@ log = logging.getLogger("pnpy.knowledge")
 _NOT_BUILTIN = Builtin("", "", 0.0)
 
 
-class KnowledgeBase:
+class KnowledgeBase(ConditionsBase):
     """Fluents, events and built-ins for guards; a `ConditionSource` and an executor observer."""
 
     def __init__(
@@ -101,8 +102,8 @@ class KnowledgeBase:
     def add_source(self, source: Any) -> None:
         """Ask ``source`` about atoms the knowledge base does not know (see the module doc)."""
         self._sources.append(guard_source(source, self.source_timeout))
-        if callable(getattr(source, "begin_step", None)):
-            self._steppers.append(source)
+        if isinstance(source, ConditionsBase) or callable(getattr(source, "begin_step", None)):
+            self._steppers.append(source)  # resolved once, here: begin_step is optional for a source
 
     # -- reading -------------------------------------------------------------------------------
 

@@ -9,6 +9,10 @@ changed during the step, once per step) and `RunEnded`. A sink may ``publish`` e
 through the hub (the engagement monitor publishes `ActionEngagement`); they are delivered to every
 sink after the event being handled. A sink that raises is logged once and keeps receiving
 events: watching a run never breaks it.
+
+What the hub calls on a sink is declared in `pnpy.runtime.monitors.sink.Sink` (``bind``,
+``close``, ``wants``); what it reads from an action instance in `pnpy.core.executable.Executable`
+(``exit_status()``, ``params``). The hub makes only the event types some sink ``wants``.
 """
 
 from __future__ import annotations
@@ -18,7 +22,9 @@ from collections import deque
 from typing import Any, Iterable
 
 from pnpy.core.clock import Clock
+from pnpy.core.executable import ExecutableBase, exit_status_of
 from pnpy.core.executor import ActionEvent, Executor, PlanEnded, StepStarted, SubPlanExecutable, TransitionFired
+from pnpy.core.states import EventKind
 from pnpy.runtime.monitors.events import (
     ActionEnded,
     ActionError,
@@ -32,32 +38,34 @@ from pnpy.runtime.monitors.events import (
     StepDone,
     TransitionTaken,
 )
+from pnpy.runtime.monitors.sink import SinkBase
 
-__all__ = ["Monitors", "status_of"]
+__all__ = ["HUB_EVENTS", "Monitors", "status_of"]
 
 log = logging.getLogger("pnpy.monitors")
 
+HUB_EVENTS: frozenset[type] = frozenset(
+    {
+        RunStarted,
+        StepDone,
+        TransitionTaken,
+        MarkingChanged,
+        ActionStarted,
+        ActionEnded,
+        ActionInterrupted,
+        ActionResumed,
+        ActionError,
+        RunEnded,
+    }
+)
+"""The event types the hub makes (sinks publish others, e.g. `ActionEngagement`)."""
 
-def status_of(ex: Any) -> tuple[str, str | None]:
-    """(status, reason) of an executable as it leaves its place."""
-    state = getattr(ex, "state", None)
-    if isinstance(state, str) and hasattr(ex, "life"):
-        return state, getattr(ex, "reason", None)
-    if isinstance(ex, SubPlanExecutable):
-        status = ex.child.status
-        if status == "goal":
-            return "finished", None
-        if status == "fail":
-            return "failed", ex.child.outcome
-        return "ended", None
-    try:
-        if ex.finished:
-            return "finished", None
-        if ex.failed:
-            return "failed", None
-    except Exception:
-        pass
-    return "ended", None
+status_of = exit_status_of
+"""(status, reason) of an executable as it leaves its place (`Executable.exit_status`)."""
+
+def _wants_of(sink: Any) -> frozenset[type] | None:
+    wants = sink.wants if isinstance(sink, SinkBase) else getattr(sink, "wants", None)  # optional for a plain sink
+    return None if wants is None else frozenset(wants)
 
 
 class Monitors:
@@ -79,17 +87,62 @@ class Monitors:
         self._last: dict[str, list[int]] = {}
         self._fired_ids: dict[str, list[str]] = {}
         self._chosen: dict[str, dict[str, str]] = {}
+        self._moved: dict[int, tuple[tuple[int, ...], list[str], Any]] = {}
+        """Per plan (by id): each transition's touched places, the transitions' and places' ids."""
+        self._wanted: frozenset[type] = frozenset()
+        self._wired = -1
+        self._kinds = {
+            EventKind.START: self._action_started,
+            EventKind.END: self._action_ended,
+            EventKind.FAIL: self._action_ended,
+            EventKind.INTERRUPT: self._action_interrupted,
+            EventKind.RESUME: self._action_resumed,
+            EventKind.ERROR: self._action_error,
+        }
+        self._types = {
+            ActionEvent: self._action,
+            TransitionFired: self._fired,
+            StepStarted: self._step_started,
+            PlanEnded: self._plan_ended,
+        }
+        self._rewire()
         for sink in sinks:
             self.add(sink)
 
     # -- wiring ---------------------------------------------------------------------------------
 
     def add(self, sink: Any) -> None:
-        """Add a sink; one with ``bind(hub)`` is given the hub (to publish its own events)."""
+        """Add a sink; it is given the hub (``bind(hub)``, to publish its own events)."""
         self.sinks.append(sink)
-        binder = getattr(sink, "bind", None)
-        if callable(binder):
-            binder(self)
+        if isinstance(sink, SinkBase):
+            sink.bind(self)
+        else:  # a plain sink with on_event alone: the other hooks are optional
+            binder = getattr(sink, "bind", None)
+            if callable(binder):
+                binder(self)
+        self._rewire()
+
+    def _rewire(self) -> None:
+        """Which hub events some sink wants (read again when the list of sinks changed)."""
+        wanted: set[type] = set()
+        for sink in self.sinks:
+            wants = _wants_of(sink)
+            wanted |= HUB_EVENTS if wants is None else wants
+        self._wanted = frozenset(wanted)
+        self._wired = len(self.sinks)
+        self._want_taken = TransitionTaken in wanted
+        self._want_marking = MarkingChanged in wanted
+        self._want_step = StepDone in wanted
+        self._want_started = ActionStarted in wanted
+        self._want_ended = ActionEnded in wanted
+        self._want_interrupted = ActionInterrupted in wanted
+        self._want_resumed = ActionResumed in wanted
+
+    def wants(self, kind: type) -> bool:
+        """Whether some sink reads events of type ``kind``."""
+        if self._wired != len(self.sinks):
+            self._rewire()
+        return kind in self._wanted
 
     def attach(self, executor: Executor) -> None:
         """Watch ``executor`` (adds the hub to its observers)."""
@@ -111,6 +164,7 @@ class Monitors:
         """Announce the run (`RunStarted`); done by the first step if not called."""
         ex = self._root()
         self._reset(ex)
+        self._rewire()
         if meta:
             self.meta.update(meta)
         marking = {ex.plan.places[i].id: m for i, m in enumerate(ex.marking) if m}
@@ -145,14 +199,16 @@ class Monitors:
         Nothing after the run ended: `RunEnded` is the last event of a run."""
         if not self._started:
             return
-        self._flush()
-        ex = self._root()
-        self.publish(StepDone(self.clock.now(), self.step, tuple(e.name for e in ex.running.values())))
+        if self._touched_any():
+            self._flush()
+        if self._want_step:
+            running = self._root().running
+            self.publish(StepDone(self.clock.now(), self.step, tuple([e.name for e in running.values()]) if running else ()))
 
     def close(self) -> None:
         """Close every sink that has ``close()``."""
         for sink in self.sinks:
-            closer = getattr(sink, "close", None)
+            closer = sink.close if isinstance(sink, SinkBase) else getattr(sink, "close", None)  # optional for a plain sink
             if callable(closer):
                 try:
                     closer()
@@ -163,22 +219,19 @@ class Monitors:
 
     def on_event(self, event: object) -> None:
         """Executor observer entry point."""
-        kind = type(event)
-        if kind is ActionEvent:
-            self._action(event)  # type: ignore[arg-type]
-        elif kind is TransitionFired:
-            self._fired(event)  # type: ignore[arg-type]
-        elif kind is StepStarted:
-            self._step_started(event)  # type: ignore[arg-type]
-        elif kind is PlanEnded:
-            self._plan_ended(event)  # type: ignore[arg-type]
+        handler = self._types.get(type(event))
+        if handler is not None:
+            handler(event)
 
     def _step_started(self, ev: StepStarted) -> None:
         if ev.plan == self._root().path:
             if not self._started:
                 self.start()
-            elif self._touched_any():
-                self._flush()
+            else:
+                if self._wired != len(self.sinks):
+                    self._rewire()
+                if self._touched_any():
+                    self._flush()
             self.step = ev.step
 
     def _root(self) -> Executor:
@@ -186,56 +239,88 @@ class Monitors:
             raise RuntimeError("Monitors.attach(executor) was not called")
         return self.executor
 
+    def _moves(self, ex: Executor) -> tuple[tuple[tuple[int, ...], ...], list[str]]:
+        """(per transition: the places it touches; the transitions' ids) of ``ex``'s plan."""
+        plan = ex.plan
+        found = self._moved.get(id(plan))
+        if found is None or found[2] is not plan:
+            net = plan.net
+            touched = tuple(
+                tuple(sorted({p for p, _ in net.inputs(t)} | {p for p, _ in net.outputs(t)}))
+                for t in range(len(plan.transitions))
+            )
+            found = self._moved[id(plan)] = (touched, [t.id for t in plan.transitions], plan)  # type: ignore[assignment]
+        return found[0], found[1]  # type: ignore[return-value]
+
     def _fired(self, ev: TransitionFired) -> None:
         ex = self._executors.get(ev.plan)
         if ex is None:
             return
-        tr = ex.plan.transitions[ev.transition]
-        self.publish(TransitionTaken(self.clock.now(), ev.step, ev.plan, tr.id, tr.name, ev.chosen_by))
-        touched = self._touched.setdefault(ev.plan, set())
-        net = ex.plan.net
-        touched.update(p for p, _ in net.inputs(ev.transition))
-        touched.update(p for p, _ in net.outputs(ev.transition))
-        self._fired_ids.setdefault(ev.plan, []).append(tr.id)
+        t = ev.transition
+        if self._want_taken:
+            tr = ex.plan.transitions[t]
+            self.publish(TransitionTaken(self.clock.now(), ev.step, ev.plan, tr.id, tr.name, ev.chosen_by))
+        touched, ids = self._moves(ex)
+        found = self._touched.get(ev.plan)
+        if found is None:
+            found = self._touched[ev.plan] = set()
+        found.update(touched[t])
+        fired = self._fired_ids.get(ev.plan)
+        if fired is None:
+            fired = self._fired_ids[ev.plan] = []
+        fired.append(ids[t])
         if ev.chosen_by:
-            self._chosen.setdefault(ev.plan, {})[tr.id] = ev.chosen_by
+            self._chosen.setdefault(ev.plan, {})[ids[t]] = ev.chosen_by
 
     def _action(self, ev: ActionEvent) -> None:
         ex = self._executors.get(ev.plan)
         if ex is None:
             return
+        handler = self._kinds.get(ev.kind)  # release: the action left without a PNP call
+        if handler is not None:
+            places = ex.plan.places
+            place_id = places[ev.place].id if 0 <= ev.place < len(places) else str(ev.place)
+            handler(ex, ev, place_id)
+
+    def _action_started(self, ex: Executor, ev: ActionEvent, place_id: str) -> None:
         now = self.clock.now()
         key = (ev.plan, ev.place)
-        place_id = ex.plan.places[ev.place].id if 0 <= ev.place < len(ex.plan.places) else str(ev.place)
-        kind = ev.kind
-        if kind == "start":
-            old = self._live.pop(key, None)
-            if old is not None:
-                self._ended(key, old, now, ev.step, "replaced")
-            inst = ex.running.get(ev.place)
-            self._live[key] = (inst, now, place_id)
-            if isinstance(inst, SubPlanExecutable):
-                child = inst.child
-                self._executors[child.path] = child
-                self._last[child.path] = [0] * child.plan.net.n_places
-                self._touched[child.path] = {i for i, m in enumerate(child.marking) if m}
-            spec = getattr(inst, "spec", None)
-            params = dict(spec.args) if spec is not None else {}
+        old = self._live.pop(key, None)
+        if old is not None:
+            self._ended(key, old, now, ev.step, "replaced")
+        inst = ex.running.get(ev.place)
+        self._live[key] = (inst, now, place_id)
+        if isinstance(inst, SubPlanExecutable):
+            child = inst.child
+            self._executors[child.path] = child
+            self._last[child.path] = [0] * child.plan.net.n_places
+            self._touched[child.path] = {i for i, m in enumerate(child.marking) if m}
+        if self._want_started:
+            params = dict(inst.params) if isinstance(inst, ExecutableBase) else {}
             self.publish(ActionStarted(now, ev.step, ev.plan, ev.action, place_id, params, ev.subplan))
-        elif kind in ("end", "fail"):
-            entry = self._live.pop(key, None)
-            if entry is not None:
-                self._ended(key, entry, now, ev.step, None)
-        elif kind == "interrupt":
-            self.publish(ActionInterrupted(now, ev.step, ev.plan, ev.action, place_id, ev.subplan))
-        elif kind == "resume":
-            self.publish(ActionResumed(now, ev.step, ev.plan, ev.action, place_id, ev.subplan))
-        elif kind == "error":
-            self.publish(ActionError(now, ev.step, ev.plan, ev.action, place_id, ev.reason or "exception"))
+
+    def _action_ended(self, ex: Executor, ev: ActionEvent, place_id: str) -> None:
+        key = (ev.plan, ev.place)
+        entry = self._live.pop(key, None)
+        if entry is not None:
+            self._ended(key, entry, self.clock.now(), ev.step, None)
+
+    def _action_interrupted(self, ex: Executor, ev: ActionEvent, place_id: str) -> None:
+        if self._want_interrupted:
+            self.publish(ActionInterrupted(self.clock.now(), ev.step, ev.plan, ev.action, place_id, ev.subplan))
+
+    def _action_resumed(self, ex: Executor, ev: ActionEvent, place_id: str) -> None:
+        if self._want_resumed:
+            self.publish(ActionResumed(self.clock.now(), ev.step, ev.plan, ev.action, place_id, ev.subplan))
+
+    def _action_error(self, ex: Executor, ev: ActionEvent, place_id: str) -> None:
+        self.publish(ActionError(self.clock.now(), ev.step, ev.plan, ev.action, place_id, ev.reason or "exception"))
 
     def _ended(self, key: tuple[str, int], entry: tuple[Any, float, str], now: float, step: int, why: str | None) -> None:
+        if not self._want_ended:
+            return
         inst, since, place_id = entry
-        status, reason = status_of(inst)
+        status, reason = exit_status_of(inst)
         name = getattr(inst, "name", "?")
         sub = isinstance(inst, SubPlanExecutable)
         self.publish(ActionEnded(now, step, key[0], name, place_id, status, why or reason, now - since, sub))
@@ -254,10 +339,14 @@ class Monitors:
     # -- marking changes ------------------------------------------------------------------------
 
     def _touched_any(self) -> bool:
-        return any(self._touched.values())
+        for touched in self._touched.values():
+            if touched:
+                return True
+        return False
 
     def _flush(self) -> None:
         now = self.clock.now()
+        want = self._want_marking
         for path, touched in self._touched.items():
             if not touched:
                 continue
@@ -276,5 +365,5 @@ class Monitors:
             touched.clear()
             fired = tuple(self._fired_ids.pop(path, ()))
             chosen = self._chosen.pop(path, {})
-            if changes or fired:
+            if want and (changes or fired):
                 self.publish(MarkingChanged(now, self.step, path, changes, fired, chosen))

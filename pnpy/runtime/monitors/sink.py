@@ -1,0 +1,45 @@
+"""What the monitor hub calls on a sink, declared: `Sink`, with no-op defaults in `SinkBase`.
+
+A sink is anything with ``on_event(event)``. The hub also calls, where a sink has them,
+``bind(hub)`` once when the sink is added (a sink that publishes events of its own keeps the
+hub), ``close()`` when the run's monitors are closed, and reads ``wants``: the hub-made event
+types the sink reads (None: all of them). The hub makes no event that no sink wants, so a sink
+that says what it reads makes watching a run cheaper. Deriving from `SinkBase` declares all of
+them; a plain object with ``on_event`` alone still works (it receives every event).
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any, ClassVar, Protocol
+
+if TYPE_CHECKING:
+    from pnpy.runtime.monitors.hub import Monitors
+
+__all__ = ["Sink", "SinkBase"]
+
+
+class Sink(Protocol):
+    """A monitor sink (see the module docstring)."""
+
+    wants: ClassVar[frozenset[type] | None] | frozenset[type] | None
+
+    def on_event(self, event: Any) -> None: ...
+
+    def bind(self, hub: Monitors) -> None: ...
+
+    def close(self) -> None: ...
+
+
+class SinkBase:
+    """No-op defaults for `Sink`: reads every event, needs no hub, holds nothing to close."""
+
+    wants: frozenset[type] | None = None
+
+    def on_event(self, event: Any) -> None:
+        pass
+
+    def bind(self, hub: Monitors) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
