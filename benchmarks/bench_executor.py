@@ -16,7 +16,9 @@ load on the machine disturbs less; ratios, never asserts -- timings depend on th
    (each is RUNNING for one tick, then SUCCESS: the same cadence as the plan), and (b) the whole
    sequence in one tick (100 `Success` behaviours), per tick and per behaviour;
 3. the overhead of the JSONL event log and of the engagement monitor (one sample per step) on
-   the bound-action run (goal: under 30%).
+   the bound-action run (goal: under 30%);
+4. a table of every mode's cost per step, its ratio to py_trees' one-behaviour tick (goal: at
+   most 1) and, for the runs with monitors, their overhead.
 """
 
 from __future__ import annotations
@@ -237,6 +239,15 @@ def main(argv: list[str] | None = None) -> int:
         for label, key in (("JSONL event log", "+log"), ("engagement monitor, 1 sample/step", "+eng"), ("both", "+both")):
             value = r[base + key]
             print(f"  {label:54} {value * us:>9.2f} us/step  {100 * (value / r[base] - 1):+6.1f}%")
+
+    if "py_trees one" in r:
+        one = r["py_trees one"]
+        print(f"\nEvery mode per step against py_trees' one-behaviour tick ({one * us:.2f} us; goal: pnpy/py_trees <= 1)")
+        print(f"  {'mode':20} {'us/step':>9} {'pnpy/py_trees':>14} {'monitor overhead':>17}")
+        for key in ("core", "bound", "bound+log", "bound+eng", "bound+both", "hold core", "hold", "hold+log", "hold+eng", "hold+both"):
+            base = "bound" if key.startswith("bound+") else "hold" if key.startswith("hold+") else None
+            extra = f"{100 * (r[key] / r[base] - 1):+16.1f}%" if base else f"{'':>17}"
+            print(f"  {key:20} {r[key] * us:>9.2f} {r[key] / one:>13.2f}x {extra}")
     return 0
 
 

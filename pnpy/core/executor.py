@@ -26,6 +26,7 @@ from typing import Any, Callable, Iterable, Protocol
 
 from pnpy.core.choice_defaults import PlanDefaults
 from pnpy.core.executable import Executable, ExecutableBase, ExecutableFactory, subplan_factory
+from pnpy.core.frozen import quick_init
 from pnpy.core.plan import Plan, PlanTransition
 from pnpy.core.states import ActionState, EventKind, Outcome, PlanStatus
 from pnpy.petri.net import TokenGame
@@ -83,6 +84,7 @@ class NoConditions(ConditionsBase):
         return False
 
 
+@quick_init
 @dataclass(frozen=True)
 class ActionEvent:
     """A call made on an executable."""
@@ -98,6 +100,7 @@ class ActionEvent:
     reason: str | None = None
 
 
+@quick_init
 @dataclass(frozen=True)
 class TransitionFired:
     step: int
@@ -106,12 +109,14 @@ class TransitionFired:
     chosen_by: str | None = None
 
 
+@quick_init
 @dataclass(frozen=True)
 class StepStarted:
     step: int
     plan: str
 
 
+@quick_init
 @dataclass(frozen=True)
 class PlanEnded:
     step: int
@@ -389,17 +394,11 @@ class Executor:
         net could ever take its failure (PNP itself would wait forever)."""
         marking = self.game.marking
         handled = self._fail_handled
-        found = next(
-            (
-                (place, ex)
-                for place, ex in self.running.items()
-                if ex.failed and not ex.finished and marking[place] > 0 and place not in handled
-            ),
-            None,
-        )
-        if found is None:
+        for place, ex in self.running.items():
+            if ex.failed and not ex.finished and marking[place] > 0 and place not in handled:
+                break
+        else:
             return
-        place, ex = found
         reason = ex.reason if isinstance(ex, ExecutableBase) else getattr(ex, "reason", None)  # a plain object may lack it
         self.failure = (ex.name, reason if isinstance(reason, str) else None)
         self.status = FAIL
@@ -533,6 +532,7 @@ class Executor:
     def _emit(self, event: object) -> None:
         for obs in self.observers:
             obs.on_event(event)
+
 
     def _emit_action(self, kind: EventKind, action: str, place: int) -> None:
         if self.observers:

@@ -111,7 +111,8 @@ class Runner:
         self.stop_reason = INTERRUPTED
 
     def _track(self, inst: BoundAction) -> None:
-        self._instances = [i for i in self._instances if not i.life.terminal]
+        if len(self._instances) >= 32:  # drop the ones that are done, now and then (dispose skips them anyway)
+            self._instances = [i for i in self._instances if not i.life.terminal]
         self._instances.append(inst)
 
     def request_stop(self, reason: str = STOPPED) -> None:

@@ -72,6 +72,9 @@ class Outcome:
     error: BaseException | None = None
 
 
+_FINISHED = Outcome(True)
+"""The one "finished" outcome (immutable, so every report of it can share it)."""
+
 _CAMEL = re.compile(r"(?<!^)(?=[A-Z])")
 
 
@@ -145,7 +148,7 @@ class Action:
 
     def succeed(self) -> None:
         """Report that the action finished; applied at its next step."""
-        self._report(Outcome(True))
+        self._report(_FINISHED)
 
     def fail(self, reason: str = "failed") -> None:
         """Report that the action failed, with a short reason; applied at its next step."""

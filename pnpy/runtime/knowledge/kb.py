@@ -130,6 +130,8 @@ class KnowledgeBase(ConditionsBase):
                 source.begin_step(step)
             except Exception:
                 log.warning("condition source %r raised in begin_step; ignored", source, exc_info=True)
+        if not self._events:  # nothing posted (a post racing this check is not expired yet)
+            return
         with self._lock:
             expired = [e for e, until in self._events.items() if until < self._now]
             for e in expired:

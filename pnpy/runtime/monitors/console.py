@@ -24,11 +24,12 @@ from pnpy.runtime.monitors.events import (
     StepDone,
     TransitionTaken,
 )
+from pnpy.runtime.monitors.sink import SinkBase
 
 __all__ = ["ConsoleMonitor"]
 
 
-class ConsoleMonitor:
+class ConsoleMonitor(SinkBase):
     """Writes the run to ``stream`` (stdout by default) as it happens."""
 
     def __init__(

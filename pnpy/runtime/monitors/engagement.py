@@ -20,13 +20,13 @@ the episode recorder stores it and the JSONL log shows it.
 
 from __future__ import annotations
 
-import dataclasses
 import logging
 from collections import deque
 from dataclasses import dataclass
 from typing import Any, Callable
 
 from pnpy.core.clock import Clock
+from pnpy.core.frozen import quick_init
 from pnpy.engagement.base import EngagementSample, EngagementSource
 from pnpy.runtime.monitors.events import (
     ActionEnded,
@@ -38,6 +38,7 @@ from pnpy.runtime.monitors.events import (
     RunStarted,
     StepDone,
 )
+from pnpy.runtime.monitors.sink import SinkBase
 
 __all__ = ["HIGH", "LOW", "MEDIUM", "EngagementMonitor", "EngagementRecord", "level_of"]
 
@@ -56,6 +57,7 @@ def level_of(mean: float | None) -> str | None:
     return HIGH
 
 
+@quick_init
 @dataclass(frozen=True)
 class EngagementRecord:
     """Engagement during one run of one action (see the module docstring)."""
@@ -73,7 +75,10 @@ class EngagementRecord:
 
     def event(self, t: float) -> ActionEngagement:
         """This record as the `ActionEngagement` event published at clock time ``t`` (same fields)."""
-        return ActionEngagement(t, **dataclasses.asdict(self))
+        return ActionEngagement(
+            t, self.plan, self.action, self.place, self.started_at, self.ended_at, self.mean, self.count, self.unknown,
+            self.level, self.status,
+        )
 
 
 class _Segment:
@@ -86,7 +91,7 @@ class _Segment:
         self.unknown = 0
 
 
-class EngagementMonitor:
+class EngagementMonitor(SinkBase):
     """Accumulates engagement per action from ``source`` (see the module docstring)."""
 
     def __init__(
@@ -113,6 +118,7 @@ class EngagementMonitor:
             RunStarted: self._on_run_started,
             RunEnded: self._on_run_ended,
         }
+        self.wants = frozenset(self._handlers)
 
     def bind(self, hub: Any) -> None:
         """Called by the `Monitors` hub: use its clock, publish through it."""

@@ -16,6 +16,8 @@ import dataclasses
 from dataclasses import dataclass, field
 from typing import Any
 
+from pnpy.core.frozen import quick_init
+
 __all__ = [
     "ActionEnded",
     "ActionEngagement",
@@ -34,14 +36,16 @@ __all__ = [
 ]
 
 
-@dataclass(frozen=True, slots=True)
+@quick_init
+@dataclass(frozen=True)
 class RunEvent:
     """Base: the clock time of the event."""
 
     t: float
 
 
-@dataclass(frozen=True, slots=True)
+@quick_init
+@dataclass(frozen=True)
 class RunStarted(RunEvent):
     plan: str
     source: str
@@ -51,7 +55,8 @@ class RunStarted(RunEvent):
     meta: dict[str, Any] = field(default_factory=dict)
 
 
-@dataclass(frozen=True, slots=True)
+@quick_init
+@dataclass(frozen=True)
 class StepDone(RunEvent):
     """A step finished; ``running`` lists the actions running after it (for live displays)."""
 
@@ -59,7 +64,8 @@ class StepDone(RunEvent):
     running: tuple[str, ...] = ()
 
 
-@dataclass(frozen=True, slots=True)
+@quick_init
+@dataclass(frozen=True)
 class TransitionTaken(RunEvent):
     step: int
     plan: str
@@ -69,7 +75,8 @@ class TransitionTaken(RunEvent):
     """The choice policy's name when a conflict was resolved by it."""
 
 
-@dataclass(frozen=True, slots=True)
+@quick_init
+@dataclass(frozen=True)
 class MarkingChanged(RunEvent):
     """What one step did to one plan's marking: the transitions it fired and the new counts."""
 
@@ -83,7 +90,8 @@ class MarkingChanged(RunEvent):
     """transition id -> policy name, for the firings a choice policy decided."""
 
 
-@dataclass(frozen=True, slots=True)
+@quick_init
+@dataclass(frozen=True)
 class ActionStarted(RunEvent):
     step: int
     plan: str
@@ -93,7 +101,8 @@ class ActionStarted(RunEvent):
     subplan: bool = False
 
 
-@dataclass(frozen=True, slots=True)
+@quick_init
+@dataclass(frozen=True)
 class ActionEnded(RunEvent):
     """An action left its place: ``status`` finished | failed | ended (cut short) ..., with why."""
 
@@ -108,7 +117,8 @@ class ActionEnded(RunEvent):
     subplan: bool = False
 
 
-@dataclass(frozen=True, slots=True)
+@quick_init
+@dataclass(frozen=True)
 class ActionInterrupted(RunEvent):
     step: int
     plan: str
@@ -117,7 +127,8 @@ class ActionInterrupted(RunEvent):
     subplan: bool = False
 
 
-@dataclass(frozen=True, slots=True)
+@quick_init
+@dataclass(frozen=True)
 class ActionResumed(RunEvent):
     step: int
     plan: str
@@ -126,7 +137,8 @@ class ActionResumed(RunEvent):
     subplan: bool = False
 
 
-@dataclass(frozen=True, slots=True)
+@quick_init
+@dataclass(frozen=True)
 class ActionError(RunEvent):
     """The executor caught an exception from an action (it fails; the run goes on)."""
 
@@ -137,7 +149,8 @@ class ActionError(RunEvent):
     reason: str
 
 
-@dataclass(frozen=True, slots=True)
+@quick_init
+@dataclass(frozen=True)
 class ActionEngagement(RunEvent):
     """Engagement measured while one action ran (`pnpy.runtime.monitors.engagement`)."""
 
@@ -153,7 +166,8 @@ class ActionEngagement(RunEvent):
     status: str
 
 
-@dataclass(frozen=True, slots=True)
+@quick_init
+@dataclass(frozen=True)
 class RunEnded(RunEvent):
     """The root plan ended: ``result`` goal | fail, ``outcome`` the goal/fail place's name or
     why the run was stopped (``interrupted``, ``time-limit``, ``deadlock``)."""
@@ -162,6 +176,23 @@ class RunEnded(RunEvent):
     plan: str
     result: str
     outcome: str | None
+
+
+HUB_EVENTS: frozenset[type] = frozenset(
+    {
+        RunStarted,
+        StepDone,
+        TransitionTaken,
+        MarkingChanged,
+        ActionStarted,
+        ActionEnded,
+        ActionInterrupted,
+        ActionResumed,
+        ActionError,
+        RunEnded,
+    }
+)
+"""The event types the `Monitors` hub makes (sinks publish others, e.g. `ActionEngagement`)."""
 
 
 def event_name(event: object) -> str:

@@ -38,27 +38,12 @@ from pnpy.runtime.monitors.events import (
     StepDone,
     TransitionTaken,
 )
+from pnpy.runtime.monitors.events import HUB_EVENTS
 from pnpy.runtime.monitors.sink import SinkBase
 
 __all__ = ["HUB_EVENTS", "Monitors", "status_of"]
 
 log = logging.getLogger("pnpy.monitors")
-
-HUB_EVENTS: frozenset[type] = frozenset(
-    {
-        RunStarted,
-        StepDone,
-        TransitionTaken,
-        MarkingChanged,
-        ActionStarted,
-        ActionEnded,
-        ActionInterrupted,
-        ActionResumed,
-        ActionError,
-        RunEnded,
-    }
-)
-"""The event types the hub makes (sinks publish others, e.g. `ActionEngagement`)."""
 
 status_of = exit_status_of
 """(status, reason) of an executable as it leaves its place (`Executable.exit_status`)."""
@@ -131,6 +116,11 @@ class Monitors:
         self._wanted = frozenset(wanted)
         self._wired = len(self.sinks)
         self._want_taken = TransitionTaken in wanted
+        if MarkingChanged in wanted and not getattr(self, "_want_marking", True):
+            # marking changes were not tracked: start from the markings as they are now
+            for path, ex in self._executors.items():
+                self._last[path] = list(ex.marking)
+                self._touched[path] = set()
         self._want_marking = MarkingChanged in wanted
         self._want_step = StepDone in wanted
         self._want_started = ActionStarted in wanted
@@ -224,7 +214,8 @@ class Monitors:
             handler(event)
 
     def _step_started(self, ev: StepStarted) -> None:
-        if ev.plan == self._root().path:
+        root = self.executor
+        if root is not None and ev.plan == root.path:
             if not self._started:
                 self.start()
             else:
@@ -260,6 +251,8 @@ class Monitors:
         if self._want_taken:
             tr = ex.plan.transitions[t]
             self.publish(TransitionTaken(self.clock.now(), ev.step, ev.plan, tr.id, tr.name, ev.chosen_by))
+        if not self._want_marking:
+            return  # nobody reads marking changes: nothing to track (see _rewire)
         touched, ids = self._moves(ex)
         found = self._touched.get(ev.plan)
         if found is None:

@@ -20,14 +20,15 @@ import json
 import math
 from json.encoder import encode_basestring
 from pathlib import Path
-from typing import Any, Iterable, TextIO
+from typing import Any, Callable, Iterable, TextIO
 
-from pnpy.runtime.monitors.events import RunEnded, RunEvent, StepDone, TransitionTaken, event_name, to_dict
+from pnpy.runtime.monitors.events import HUB_EVENTS, RunEnded, RunEvent, StepDone, TransitionTaken, event_name, to_dict
+from pnpy.runtime.monitors.sink import SinkBase
 
 __all__ = ["JsonlLog", "encode_event", "read_jsonl"]
 
 
-class JsonlLog:
+class JsonlLog(SinkBase):
     """Writes every event to a JSONL file (or open text stream)."""
 
     def __init__(
@@ -46,6 +47,7 @@ class JsonlLog:
             self._stream = target
             self._owned = False
         self.exclude = tuple(exclude)
+        self.wants = frozenset(t for t in HUB_EVENTS if not issubclass(t, self.exclude))
         self.flush_every = flush_every
         self.lines = 0
         self._wanted: dict[type, bool] = {}
@@ -81,45 +83,48 @@ class JsonlLog:
 
 
 _ENCODE = json.JSONEncoder(separators=(",", ":"), default=lambda o: _fallback(o), allow_nan=False).encode
-_SHAPES: dict[type, tuple[str, tuple[tuple[str, str], ...]]] = {}
+_ENCODERS: dict[type, Callable[[Any], str]] = {}
 
 
 def encode_event(ev: RunEvent) -> str:
     """One event as one JSON line (with its newline), ``event`` first.
 
-    Same result as ``json.dumps(to_dict(ev))``, about twice as fast: the scalars, short dicts
-    and lists events carry are written directly, anything else by the json module. A
+    Same result as ``json.dumps(to_dict(ev))``, several times as fast: each event class gets
+    its own encoder, made once, that writes the scalars most fields are (strings, None, ints,
+    finite floats) inline and hands anything else (dicts, lists, enums, bools) to `_value`. A
     non-finite float (which JSON cannot hold) is written as null.
     """
-    shape = _SHAPES.get(type(ev))
-    if shape is None:
-        names = tuple(to_dict(ev))[1:]
-        shape = _SHAPES[type(ev)] = ('{"event":"' + event_name(ev) + '"', tuple((f, ',"' + f + '":') for f in names))
-    head, fields = shape
-    parts = [head]
-    append = parts.append
-    for name, key in fields:
-        append(key)
-        v = getattr(ev, name)
-        tv = type(v)  # the scalars inline: most fields are, and a call per field adds up
-        if tv is str:
-            append(encode_basestring(v))
-        elif v is None:
-            append("null")
-        elif tv is int:
-            append(int.__repr__(v))
-        elif tv is float and v - v == 0.0:  # finite
-            append(float.__repr__(v))
-        else:
-            append(_value(v))
-    append("}\n")
-    return "".join(parts)
+    encoder = _ENCODERS.get(type(ev))
+    if encoder is None:
+        encoder = _ENCODERS[type(ev)] = _make_encoder(ev)
+    return encoder(ev)
+
+
+def _make_encoder(ev: RunEvent) -> Callable[[Any], str]:
+    names = tuple(to_dict(ev))[1:]
+    env: dict[str, Any] = {"_s": encode_basestring, "_v": _value, "_ir": int.__repr__, "_fr": float.__repr__}
+    head = '{"event":"' + event_name(ev) + '"'
+    parts = []
+    for i, name in enumerate(names):
+        if not name.isidentifier():
+            raise ValueError(f"event field {name!r} is not an identifier")
+        env[f"_k{i}"] = ',"' + name + '":'
+        v = f"ev.{name}"
+        parts.append(
+            f"_k{i}, (_s(v{i}) if (t{i} := type(v{i} := {v})) is str else 'null' if v{i} is None"
+            f" else _ir(v{i}) if t{i} is int else _fr(v{i}) if t{i} is float and v{i} - v{i} == 0.0 else _v(v{i})),"
+        )
+    env["_head"] = head
+    src = "def encode(ev):\n    return ''.join((_head, " + " ".join(parts) + " '}\\n'))\n"
+    namespace: dict[str, Any] = {}
+    exec(src, env, namespace)  # noqa: S102 - built from the event class's own field names
+    return namespace["encode"]  # type: ignore[no-any-return]
 
 
 def _value(v: Any) -> str:
     """JSON text of one value (see `encode_event`)."""
     tv = type(v)
-    if tv is str:
+    if tv is str or isinstance(v, str):  # a StrEnum member (a status, a kind): its string
         return encode_basestring(v)
     if v is None:
         return "null"
@@ -132,10 +137,19 @@ def _value(v: Any) -> str:
     if tv is dict:
         if not v:
             return "{}"
-        if all(type(k) is str for k in v):
-            return "{" + ",".join(encode_basestring(k) + ":" + _value(x) for k, x in v.items()) + "}"
+        if all(type(k) is str for k in v):  # ints (marking counts) and strings inline
+            return (
+                "{"
+                + ",".join(
+                    [
+                        encode_basestring(k) + ":" + (int.__repr__(x) if type(x) is int else encode_basestring(x) if type(x) is str else _value(x))
+                        for k, x in v.items()
+                    ]
+                )
+                + "}"
+            )
     elif tv is tuple or tv is list:
-        return "[" + ",".join(_value(x) for x in v) + "]"
+        return "[" + ",".join([encode_basestring(x) if type(x) is str else _value(x) for x in v]) + "]"
     try:
         return _ENCODE(v)
     except ValueError:  # NaN/inf inside something exotic

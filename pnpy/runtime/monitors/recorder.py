@@ -14,13 +14,17 @@ import logging
 from typing import Any
 
 from pnpy.runtime.monitors.events import ActionEngagement, RunEnded, RunStarted
+from pnpy.runtime.monitors.sink import SinkBase
 
 __all__ = ["EpisodeRecorder"]
 
 log = logging.getLogger("pnpy.monitors.recorder")
 
 
-class EpisodeRecorder:
+class EpisodeRecorder(SinkBase):
+
+    wants = frozenset({RunStarted, RunEnded})  # ActionEngagement comes from the engagement monitor
+
     """Writes runs into an `pnpy.learning.store.EpisodeStore` (see the module docstring)."""
 
     def __init__(self, store: Any, policy: str | None = None, meta: dict[str, Any] | None = None, engagement: bool = True) -> None:
