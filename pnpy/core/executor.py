@@ -373,11 +373,21 @@ class Executor:
     def _check_end(self) -> None:
         marking = self.game.marking
         plan = self.plan
+        if not self.strict:  # the usual case, inlined from _reached: any target at its count
+            for p, n in plan.goal_places:
+                if marking[p] >= n:
+                    break
+            else:
+                for p, n in plan.fail_places:
+                    if marking[p] >= n:
+                        break
+                else:
+                    return
         goal = self._reached(plan.goal_places, marking)
         fail = None if goal is not None else self._reached(plan.fail_places, marking)
         if goal is None and fail is None:
             return
-        place = goal if goal is not None else fail
+        place: int = goal if goal is not None else fail  # type: ignore[assignment]
         self.status = GOAL if goal is not None else FAIL
         self.outcome = plan.places[place].outcome or self.status
         self._stop_leftovers()

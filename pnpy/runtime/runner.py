@@ -16,7 +16,7 @@ virtual one). The loop stops when the plan reaches a goal or fail place, or when
 A stop ends the plan as a fail with that outcome (`Executor.stop`). An action failure that the
 plan does not handle ends it too, as a fail with outcome ``failed`` (``RunResult.failure``
 says which action and why; see docs/semantics.md §4). Actions left paused are
-ended (``on_stop("stopped")``) so they release what they hold. Sinks are not closed here: the
+ended (``on_stop("ended", "stopped")``) so they release what they hold. Sinks are not closed here: the
 caller opened them and closes them (``Monitors.close``), after reading what it needs.
 """
 
@@ -31,6 +31,7 @@ from typing import Any, Callable, Iterable
 from pnpy.core.clock import Clock
 from pnpy.core.executor import GOAL, RUNNING, ChoicePolicy, Executor
 from pnpy.core.plan import Plan
+from pnpy.core.states import Outcome
 from pnpy.runtime.actions.adapter import ActionFactory, BoundAction, bind
 from pnpy.runtime.actions.bindings import Bindings
 from pnpy.runtime.actions.registry import Registry
@@ -41,7 +42,13 @@ __all__ = ["RunResult", "Runner", "run_plan"]
 
 log = logging.getLogger("pnpy.runner")
 
-INTERRUPTED, STOPPED, TIME_LIMIT, STEP_LIMIT, DEADLOCK = "interrupted", "stopped", "time-limit", "step-limit", "deadlock"
+INTERRUPTED, STOPPED, TIME_LIMIT, STEP_LIMIT, DEADLOCK = (
+    Outcome.INTERRUPTED,
+    Outcome.STOPPED,
+    Outcome.TIME_LIMIT,
+    Outcome.STEP_LIMIT,
+    Outcome.DEADLOCK,
+)
 
 
 @dataclass(frozen=True)

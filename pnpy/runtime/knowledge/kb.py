@@ -58,6 +58,8 @@ class KnowledgeBase(ConditionsBase):
         """Default life of an unread event (seconds); None: until read."""
         self.source_timeout = source_timeout
         self.actions = ActionClock(self._now_for_events)
+        if type(self).on_event is KnowledgeBase.on_event:
+            self.on_event = self.actions.on_event  # type: ignore[method-assign]  # the same call, one level less per event
         self._lock = threading.Lock()
         self._fluents: dict[str, tuple[bool | None, float, float | None]] = {}
         self._events: dict[str, float] = {}
