@@ -65,7 +65,12 @@ def test_lifecycle_table_is_the_machine():
 
 def test_executor_events_carry_kinds_and_statuses():
     seen: list[Any] = []
-    ex = Executor(load_plan(RUN / "one_action.pnml"), scripted_factory({}, default=1), observers=[type("O", (), {"on_event": lambda self, e: seen.append(e)})()])
+
+    class Seen:
+        def on_event(self, ev: object) -> None:
+            seen.append(ev)
+
+    ex = Executor(load_plan(RUN / "one_action.pnml"), scripted_factory({}, default=1), observers=[Seen()])
     ex.run(20)
     kinds = [e.kind for e in seen if isinstance(e, ActionEvent)]
     assert kinds and all(type(k) is EventKind for k in kinds)

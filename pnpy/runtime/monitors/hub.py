@@ -26,6 +26,7 @@ from pnpy.core.executable import ExecutableBase, exit_status_of
 from pnpy.core.executor import ActionEvent, Executor, PlanEnded, StepStarted, SubPlanExecutable, TransitionFired
 from pnpy.core.states import EventKind
 from pnpy.runtime.monitors.events import (
+    HUB_EVENTS,
     ActionEnded,
     ActionError,
     ActionInterrupted,
@@ -38,7 +39,6 @@ from pnpy.runtime.monitors.events import (
     StepDone,
     TransitionTaken,
 )
-from pnpy.runtime.monitors.events import HUB_EVENTS
 from pnpy.runtime.monitors.sink import SinkBase
 
 __all__ = ["HUB_EVENTS", "Monitors", "status_of"]

@@ -138,16 +138,13 @@ def _value(v: Any) -> str:
         if not v:
             return "{}"
         if all(type(k) is str for k in v):  # ints (marking counts) and strings inline
-            return (
-                "{"
-                + ",".join(
-                    [
-                        encode_basestring(k) + ":" + (int.__repr__(x) if type(x) is int else encode_basestring(x) if type(x) is str else _value(x))
-                        for k, x in v.items()
-                    ]
-                )
-                + "}"
-            )
+            items = [
+                encode_basestring(k)
+                + ":"
+                + (int.__repr__(x) if type(x) is int else encode_basestring(x) if type(x) is str else _value(x))
+                for k, x in v.items()
+            ]
+            return "{" + ",".join(items) + "}"
     elif tv is tuple or tv is list:
         return "[" + ",".join([encode_basestring(x) if type(x) is str else _value(x) for x in v]) + "]"
     try:
