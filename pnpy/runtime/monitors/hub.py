@@ -168,7 +168,13 @@ class Monitors:
             return
         self._dispatching = True
         try:
-            self._deliver(event)
+            for sink in self.sinks:  # _deliver, inlined: one call less per event
+                try:
+                    sink.on_event(event)
+                except Exception:
+                    if id(sink) not in self._broken:
+                        self._broken.add(id(sink))
+                        log.exception("monitor %r raised on %s; it keeps receiving events", sink, type(event).__name__)
             while self._queue:
                 self._deliver(self._queue.popleft())
         finally:
