@@ -72,6 +72,9 @@ class Outcome:
     error: BaseException | None = None
 
 
+_FINISHED = Outcome(True)
+"""The one "finished" outcome (immutable, so every report of it can share it)."""
+
 _CAMEL = re.compile(r"(?<!^)(?=[A-Z])")
 
 
@@ -128,17 +131,24 @@ class Action:
     def on_resume(self) -> None:
         """The plan resumed the action (``X.resume``)."""
 
-    def on_stop(self, reason: str) -> None:
-        """The action stopped for good: ``finished`` (it said so), ``ended`` (the plan cut it
-        short), ``stopped`` (the run was stopped), or the reason it failed: ``timeout``,
-        ``exception``, ``plan`` (an explicit ``X.fail``) or the reason it gave itself.
-        Cancel goals and release things here. Called once per instance."""
+    def on_stop(self, status: str, reason: str | None) -> None:
+        """The action stopped for good, with its final lifecycle state as ``status``:
+
+        * ``finished`` (it said so; ``reason`` None);
+        * ``ended``: the plan cut it short (``reason`` None), or the run was stopped while it
+          was paused (``reason`` ``stopped``);
+        * ``failed``, with ``reason`` ``timeout``, ``exception``, ``plan`` (an explicit
+          ``X.fail``) or the reason it gave itself.
+
+        Cancel goals and release things here. Called once per instance. (The one-argument form
+        ``on_stop(self, reason)`` of earlier releases is still called, with one string:
+        ``finished``, ``ended``, ``stopped`` or the failure reason.)"""
 
     # -- outcomes: callable from any thread ------------------------------------------------
 
     def succeed(self) -> None:
         """Report that the action finished; applied at its next step."""
-        self._report(Outcome(True))
+        self._report(_FINISHED)
 
     def fail(self, reason: str = "failed") -> None:
         """Report that the action failed, with a short reason; applied at its next step."""
@@ -166,6 +176,8 @@ class Action:
 
     def take_outcome(self) -> Outcome | None:
         """The pending outcome, cleared (the adapter calls this on the executor's thread)."""
+        if self._outcome is None:  # nothing reported: no need to take the lock to say so
+            return None
         with self._lock:
             outcome, self._outcome = self._outcome, None
             return outcome
@@ -221,7 +233,7 @@ class ThreadedAction(Action):
     def on_interrupt(self) -> None:
         self.cancelled.set()
 
-    def on_stop(self, reason: str) -> None:
+    def on_stop(self, status: str, reason: str | None) -> None:
         self.cancelled.set()
 
     def _launch(self) -> None:

@@ -27,6 +27,7 @@ from typing import Any, Iterable
 
 from pnpy.core.builtin_conditions import ActionClock, Builtin, parse_builtin
 from pnpy.core.clock import Clock, VirtualClock
+from pnpy.core.executor import ConditionsBase
 from pnpy.runtime.knowledge.sources import Source, guard_source
 
 __all__ = ["KnowledgeBase"]
@@ -36,7 +37,7 @@ log = logging.getLogger("pnpy.knowledge")
 _NOT_BUILTIN = Builtin("", "", 0.0)
 
 
-class KnowledgeBase:
+class KnowledgeBase(ConditionsBase):
     """Fluents, events and built-ins for guards; a `ConditionSource` and an executor observer."""
 
     def __init__(
@@ -57,6 +58,8 @@ class KnowledgeBase:
         """Default life of an unread event (seconds); None: until read."""
         self.source_timeout = source_timeout
         self.actions = ActionClock(self._now_for_events)
+        if type(self).on_event is KnowledgeBase.on_event:
+            self.on_event = self.actions.on_event  # type: ignore[method-assign]  # the same call, one level less per event
         self._lock = threading.Lock()
         self._fluents: dict[str, tuple[bool | None, float, float | None]] = {}
         self._events: dict[str, float] = {}
@@ -101,8 +104,8 @@ class KnowledgeBase:
     def add_source(self, source: Any) -> None:
         """Ask ``source`` about atoms the knowledge base does not know (see the module doc)."""
         self._sources.append(guard_source(source, self.source_timeout))
-        if callable(getattr(source, "begin_step", None)):
-            self._steppers.append(source)
+        if isinstance(source, ConditionsBase) or callable(getattr(source, "begin_step", None)):
+            self._steppers.append(source)  # resolved once, here: begin_step is optional for a source
 
     # -- reading -------------------------------------------------------------------------------
 
@@ -129,6 +132,8 @@ class KnowledgeBase:
                 source.begin_step(step)
             except Exception:
                 log.warning("condition source %r raised in begin_step; ignored", source, exc_info=True)
+        if not self._events:  # nothing posted (a post racing this check is not expired yet)
+            return
         with self._lock:
             expired = [e for e, until in self._events.items() if until < self._now]
             for e in expired:
