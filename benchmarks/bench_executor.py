@@ -245,7 +245,9 @@ def main(argv: list[str] | None = None) -> int:
         one = r["py_trees one"]
         print(f"\nEvery mode per step against py_trees' one-behaviour tick ({one * us:.2f} us; goal: pnpy/py_trees <= 1)")
         print(f"  {'mode':20} {'us/step':>9} {'pnpy/py_trees':>14} {'monitor overhead':>17}")
-        for key in ("core", "bound", "bound+log", "bound+eng", "bound+both", "hold core", "hold", "hold+log", "hold+eng", "hold+both"):
+        modes = ("core", "bound", "bound+log", "bound+eng", "bound+both",
+                 "hold core", "hold", "hold+log", "hold+eng", "hold+both")
+        for key in modes:
             base = "bound" if key.startswith("bound+") else "hold" if key.startswith("hold+") else None
             extra = f"{100 * (r[key] / r[base] - 1):+16.1f}%" if base else f"{'':>17}"
             print(f"  {key:20} {r[key] * us:>9.2f} {r[key] / one:>13.2f}x {extra}")

@@ -124,7 +124,8 @@ def load_settings(path: str | Path | None) -> Settings:
     if node is None:
         return settings
     if not isinstance(node, yaml.MappingNode):
-        raise PlanError("a settings file is a mapping of settings", Location(shown, node.start_mark.line + 1, node.start_mark.column + 1))
+        where = Location(shown, node.start_mark.line + 1, node.start_mark.column + 1)
+        raise PlanError("a settings file is a mapping of settings", where)
     for key_node, value_node in node.value:
         where = Location(shown, key_node.start_mark.line + 1, key_node.start_mark.column + 1)
         key = key_node.value

@@ -20,9 +20,10 @@ See docs/semantics.md (§2 one step, §2.1 choice points, §3 goal and fail, §4
 from __future__ import annotations
 
 import logging
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from operator import methodcaller
-from typing import Any, Callable, Iterable, Protocol
+from typing import Any, Protocol
 
 from pnpy.core.choice_defaults import PlanDefaults
 from pnpy.core.executable import Executable, ExecutableBase, ExecutableFactory, subplan_factory
@@ -139,7 +140,7 @@ class Observer(Protocol):
 class Choice:
     """A conflict: several guard-true transitions compete for the same tokens."""
 
-    executor: "Executor"
+    executor: Executor
     step: int
     candidates: tuple[int, ...]
 

@@ -231,7 +231,8 @@ class PlanEnv(gym.Env):
             session.rng = random.Random(rng.getrandbits(64))  # the rewards drawn in U(bin)
             session.last_episode = None
             run, opts = self._run_episode, dict(options or {})
-            thread = _EpisodeThread(lambda: run(session, rng, opts), self._save_context)
+            # Bound per iteration: the thread starts (and is waited on) before the loop goes on.
+            thread = _EpisodeThread(lambda: run(session, rng, opts), self._save_context)  # noqa: B023
             self._holder.thread = thread
             self._counted = 0
             kind, payload = thread.start()
@@ -326,7 +327,10 @@ class PlanEnv(gym.Env):
             return np.int64(s)
         dep = self.deployment
         st = dep.decode(s)
-        digits = [*st.flags, dep.plan_names.index(st.plan), dep.action_id[st.previous], LEVELS.index(st.level), dep.terminals.index(st.terminal)]
+        digits = [
+            *st.flags, dep.plan_names.index(st.plan), dep.action_id[st.previous],
+            LEVELS.index(st.level), dep.terminals.index(st.terminal),
+        ]
         return np.array(digits, dtype=np.int64)
 
     def _info(self, d: Decision) -> dict[str, Any]:

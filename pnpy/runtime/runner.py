@@ -25,8 +25,9 @@ from __future__ import annotations
 import logging
 import signal
 import threading
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
-from typing import Any, Callable, Iterable
+from typing import Any
 
 from pnpy.core.clock import Clock
 from pnpy.core.executor import GOAL, RUNNING, ChoicePolicy, Executor
@@ -160,7 +161,9 @@ class Runner:
                     break
                 if not ex.running and not ex.game.enabled():
                     stopped = DEADLOCK
-                    log.warning("plan %s is dead at step %d: no action runs and no transition can fire", self.plan.name, ex.step_count)
+                    log.warning(
+                        "plan %s is dead at step %d: no action runs and no transition can fire", self.plan.name, ex.step_count
+                    )
                     ex.stop(DEADLOCK)
                     break
                 clock.tick()

@@ -162,7 +162,8 @@ class Hang(Action):
 )
 def test_on_stop_gets_status_and_reason_apart(impl: Any, timeout: float | None, expected: list[Any]):
     impl.calls.clear()
-    run_plan(load_plan(RUN / "one_action.pnml"), Bindings.of({"act": impl}, timeout=timeout), VirtualClock(dt=0.1), max_seconds=10)
+    bindings = Bindings.of({"act": impl}, timeout=timeout)
+    run_plan(load_plan(RUN / "one_action.pnml"), bindings, VirtualClock(dt=0.1), max_seconds=10)
     assert impl.calls == expected
 
 

@@ -301,7 +301,8 @@ def _learning(node: yaml.Node, state: StateSpec, conditions: list[str] | None, c
         actions = [word for word, _ in text_list(m["actions"], "`learning: actions:`")]
     if m.get("features") is not None:
         features = []
-        items = [m["features"]] if isinstance(m["features"], yaml.ScalarNode) else sequence(m["features"], "`learning: features:`")
+        features = m["features"]
+        items = [features] if isinstance(features, yaml.ScalarNode) else sequence(features, "`learning: features:`")
         for item in items:
             if isinstance(item, yaml.MappingNode):
                 feature_last.append(tuple(_last_feature(item, actions)))
@@ -330,7 +331,8 @@ def _learning(node: yaml.Node, state: StateSpec, conditions: list[str] | None, c
         choices = []
         for word, item in text_list(m["choices"], "`learning: choices:`"):
             if word not in choice_names:
-                raise fail(f"`learning: choices:` {word!r} is not a choice point of this plan{did_you_mean(word, choice_names)}", item)
+                hint = did_you_mean(word, choice_names)
+                raise fail(f"`learning: choices:` {word!r} is not a choice point of this plan{hint}", item)
             if word not in choices:
                 choices.append(word)
     if m.get("reward") is not None:

@@ -17,9 +17,10 @@ from __future__ import annotations
 import inspect
 import logging
 import math
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Mapping
+from typing import Any
 
 from pnpy.core.clock import Clock, VirtualClock
 from pnpy.core.diagnostics import Location
@@ -491,7 +492,9 @@ def _timeout_for(place: PlanPlace, entry: BindingEntry | None, cls: type[Action]
     value: Any = place.params.get("timeout")
     if value is not None:
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
-            raise BindingError(f"action {place.action}: timeout must be a positive number of seconds, got {value!r}", place.location)
+            raise BindingError(
+                f"action {place.action}: timeout must be a positive number of seconds, got {value!r}", place.location
+            )
     for candidate in (
         value,
         entry.timeout if entry is not None else None,

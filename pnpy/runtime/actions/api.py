@@ -27,8 +27,9 @@ from __future__ import annotations
 import logging
 import re
 import threading
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, ClassVar, Mapping
+from typing import Any, ClassVar
 
 from pnpy.core.clock import Clock, VirtualClock
 from pnpy.runtime.actions.params import Args

@@ -23,10 +23,10 @@ import inspect
 import logging
 import sys
 import traceback
+from collections.abc import Iterable
 from importlib.metadata import entry_points
 from pathlib import Path
 from types import ModuleType
-from typing import Iterable
 
 from pnpy.core.diagnostics import Location, display_path
 from pnpy.runtime.actions.api import Action, ThreadedAction, default_action_name
@@ -113,7 +113,7 @@ class Registry:
                 module = self._load_file(path)
             except RegistryError:
                 continue
-            for name, cls in self._actions_of(module).items():
+            for name in self._actions_of(module):
                 names.setdefault(name, f"{path.stem}.{name} ({path})")
         for ep in self._entry_points():
             names.setdefault(ep.name, f"entry point {ep.value}")

@@ -23,7 +23,8 @@ from __future__ import annotations
 import logging
 import math
 import threading
-from typing import Any, Iterable
+from collections.abc import Iterable
+from typing import Any
 
 from pnpy.core.builtin_conditions import ActionClock, Builtin, parse_builtin
 from pnpy.core.clock import Clock, VirtualClock

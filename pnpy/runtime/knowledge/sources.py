@@ -17,7 +17,8 @@ from __future__ import annotations
 import logging
 import queue
 import threading
-from typing import Any, Callable, Mapping, Protocol
+from collections.abc import Callable, Mapping
+from typing import Any, Protocol
 
 __all__ = ["CallableSource", "DictSource", "PushSource", "Source", "guard_source"]
 

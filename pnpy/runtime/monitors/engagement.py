@@ -22,8 +22,9 @@ from __future__ import annotations
 
 import logging
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Any
 
 from pnpy.core.clock import Clock
 from pnpy.core.frozen import quick_init

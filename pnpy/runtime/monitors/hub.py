@@ -19,7 +19,8 @@ from __future__ import annotations
 
 import logging
 from collections import deque
-from typing import Any, Iterable
+from collections.abc import Iterable
+from typing import Any
 
 from pnpy.core.clock import Clock
 from pnpy.core.executable import ExecutableBase, exit_status_of

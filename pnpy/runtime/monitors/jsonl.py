@@ -10,17 +10,19 @@
 
 The marking is logged as changes (``marking_changed``: the transitions a step fired, and the
 new counts of the places that changed), never as snapshots; ``step_done`` and
-``transition_taken`` (the same firings, one line each) are left out unless asked for. Lines are buffered (256 at a time) and flushed at the end of a run and on close, so logging
-costs little; ``flush_every=N`` writes and flushes every N lines, for a log tailed live.
+``transition_taken`` (the same firings, one line each) are left out unless asked for. Lines
+are buffered (256 at a time) and flushed at the end of a run and on close, so logging costs
+little; ``flush_every=N`` writes and flushes every N lines, for a log tailed live.
 """
 
 from __future__ import annotations
 
 import json
 import math
+from collections.abc import Callable, Iterable
 from json.encoder import encode_basestring
 from pathlib import Path
-from typing import Any, Callable, Iterable, TextIO
+from typing import Any, TextIO
 
 from pnpy.runtime.monitors.events import HUB_EVENTS, RunEnded, RunEvent, StepDone, TransitionTaken, event_name, to_dict
 from pnpy.runtime.monitors.sink import SinkBase

@@ -27,7 +27,9 @@ class EpisodeRecorder(SinkBase):
 
     """Writes runs into an `pnpy.learning.store.EpisodeStore` (see the module docstring)."""
 
-    def __init__(self, store: Any, policy: str | None = None, meta: dict[str, Any] | None = None, engagement: bool = True) -> None:
+    def __init__(
+        self, store: Any, policy: str | None = None, meta: dict[str, Any] | None = None, engagement: bool = True
+    ) -> None:
         self.store = store
         self.policy = policy
         self.meta = dict(meta or {})
