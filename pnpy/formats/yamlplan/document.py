@@ -301,8 +301,8 @@ def _learning(node: yaml.Node, state: StateSpec, conditions: list[str] | None, c
         actions = [word for word, _ in text_list(m["actions"], "`learning: actions:`")]
     if m.get("features") is not None:
         features = []
-        features = m["features"]
-        items = [features] if isinstance(features, yaml.ScalarNode) else sequence(features, "`learning: features:`")
+        listed = m["features"]
+        items = [listed] if isinstance(listed, yaml.ScalarNode) else sequence(listed, "`learning: features:`")
         for item in items:
             if isinstance(item, yaml.MappingNode):
                 feature_last.append(tuple(_last_feature(item, actions)))
