@@ -16,9 +16,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-import yaml
-
 from pnpy.core.diagnostics import Location, PlanError
+from pnpy.core.located_yaml import load_located
 
 POLICIES = ("static", "ucbvi", "greedy", "random")
 """The choice policies, everywhere one is named (settings, command lines, the ROS node)."""
@@ -108,30 +107,30 @@ class Settings:
 
 
 def load_settings(path: str | Path | None) -> Settings:
-    """Read a settings file (None: the defaults); one located PlanError for anything wrong."""
+    """Read a settings file (None: the defaults); one located PlanError for anything wrong.
+
+    The file is read by the project's one located-YAML reader (`pnpy.core.located_yaml`): the
+    same limits and located errors as a plan (no tags, merge keys or alias bombs)."""
     settings = Settings()
     if path is None:
         return settings
     shown = str(path)
     try:
-        node = yaml.compose(Path(path).read_text(encoding="utf-8"), Loader=yaml.SafeLoader)
+        text = Path(path).read_text(encoding="utf-8")
     except OSError as exc:
         raise PlanError(f"cannot read settings file: {exc.strerror}", Location(shown)) from None
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = Location(shown, mark.line + 1, mark.column + 1) if mark else Location(shown)
-        raise PlanError(f"settings file is not valid YAML: {getattr(exc, 'problem', exc)}", where) from None
-    if node is None:
+    except UnicodeDecodeError as exc:
+        raise PlanError(f"settings file is not UTF-8 text: {exc.reason}", Location(shown)) from None
+    root = load_located(text, shown)
+    if root is None:
         return settings
-    if not isinstance(node, yaml.MappingNode):
-        where = Location(shown, node.start_mark.line + 1, node.start_mark.column + 1)
-        raise PlanError("a settings file is a mapping of settings", where)
-    for key_node, value_node in node.value:
-        where = Location(shown, key_node.start_mark.line + 1, key_node.start_mark.column + 1)
-        key = key_node.value
+    if not root.is_mapping:
+        raise PlanError("a settings file is a mapping of settings", root.loc)
+    for key, child in root.value.items():
+        where = child.key_loc or child.loc
         if key not in KEYS:
             raise PlanError(f"unknown setting {key!r} (settings are {', '.join(KEYS)})", where)
-        value = yaml.safe_load(yaml.serialize(value_node))
+        value = child.plain()
         if not isinstance(value, KEYS[key]) or (KEYS[key] is int and isinstance(value, bool)):
             raise PlanError(f"setting {key!r} has the wrong type: {value!r}", where)
         if key == "policy" and value not in POLICIES:

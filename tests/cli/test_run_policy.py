@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import pytest
+
 from tests.helpers import FIXTURES, run_cli
 
 RUN = FIXTURES / "run"
@@ -49,6 +51,26 @@ def test_bad_settings_file_is_located(tmp_path: Path) -> None:
     res = run("--settings", str(settings))
     assert res.code == 1
     assert f"{settings}:2:1: unknown setting 'sigmaa'" in res.err
+
+
+@pytest.mark.parametrize(
+    "text,where,message",
+    [
+        ("policy: !!python/object/apply:os.system [echo hi]\n", "1:9", "YAML tag"),
+        ("policy: random\nsigma: [1, 2]\n", "2:1", "setting 'sigma' has the wrong type: [1, 2]"),
+        ("policy: random\npolicy: greedy\n", "2:1", "duplicate key 'policy'"),
+        ("- policy\n", "1:1", "a settings file is a mapping of settings"),
+    ],
+)
+def test_settings_files_are_read_as_safely_as_plans(tmp_path: Path, text: str, where: str, message: str) -> None:
+    """The one located-YAML reader: no tags (nothing constructed), typed values, duplicate keys
+    refused, each error at its line and column, exit 1, no traceback."""
+    settings = tmp_path / "pnpy.yaml"
+    settings.write_text(text)
+    res = run("--settings", str(settings))
+    assert res.code == 1
+    assert f"{settings}:{where}: " in res.err and message in res.err
+    assert "Traceback" not in res.err
 
 
 PICK = """\
