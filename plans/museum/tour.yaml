@@ -32,8 +32,10 @@ learning:
   # A: Table I's action ids 0..10, the same for every tour.
   actions: [doNothing, describeTour, gotoExhibit_1, gotoExhibit_2, gotoExhibit_3, gotoExhibit_4,
             gotoExhibit_5, gotoExhibit_6, describeExhibit, describeMoreExhibit, endTour]
-  features: [gotoExhibit_*, visitorAsked]   # v_1..v_6: which exhibits were visited; and whether
-                                   # the visitor asked for more (what the static rule reads)
+  features: [gotoExhibit_*]        # v_1..v_6: which exhibits were visited. `visitorAsked` (what
+                                   # the static rule reads) could be a state bit too, but it makes
+                                   # four copies of every decision after an exhibit and measured
+                                   # worse (docs/museum.md, "What the simulation gives")
   initial: doNothing               # the robot idles until a visitor comes
   level: false                     # the engagement level is the reward, not part of the state:
                                    # 1,250 tours cannot fill three copies of every state

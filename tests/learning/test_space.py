@@ -31,12 +31,26 @@ def museum() -> Deployment:
 
 @pytest.fixture(scope="module")
 def museum_pnpy() -> Deployment:
-    """The museum as pnpy learns it: the plan's condition feature and rewarded steps."""
+    """The museum as pnpy learns it: the plan's features and rewarded steps."""
     return load_deployment([str(MUSEUM)])
 
 
-def test_condition_features_add_state_bits_read_from_the_conditions(museum_pnpy: Deployment) -> None:
-    dep = museum_pnpy
+@pytest.fixture(scope="module")
+def museum_asked(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A copy of the museum plans whose learner also sees whether the visitor asked for more."""
+    folder = tmp_path_factory.mktemp("museum")
+    for f in MUSEUM.parent.iterdir():
+        if f.is_file():
+            (folder / f.name).write_bytes(f.read_bytes())
+    plan = folder / MUSEUM.name
+    text = plan.read_text()
+    assert "  features: [gotoExhibit_*]" in text
+    plan.write_text(text.replace("  features: [gotoExhibit_*]", "  features: [gotoExhibit_*, visitorAsked]", 1))
+    return plan
+
+
+def test_condition_features_add_state_bits_read_from_the_conditions(museum_asked: Path) -> None:
+    dep = load_deployment([str(museum_asked)])
     assert (dep.n_place_flags, dep.n_condition_flags, dep.n_flags) == (6, 1, 7)
     assert dep.n_states == 2**7 * 4 * 11 * 3 * 4
     m0 = dep.plans["art"].net.initial
@@ -47,7 +61,7 @@ def test_condition_features_add_state_bits_read_from_the_conditions(museum_pnpy:
     s = dep.state("death", m0, "describeTour", "LOW", conditions=asked.get)
     s_no = dep.state("death", m0, "describeTour", "LOW")
     assert dep.admissible(s) == dep.admissible(s_no) and dep.admissible(s)
-    assert dep.admissible_pairs() == 2 * load_deployment([str(MUSEUM)], condition_features=False).admissible_pairs()
+    assert dep.admissible_pairs() == 2 * load_deployment([str(museum_asked)], condition_features=False).admissible_pairs()
 
 
 def test_rewarded_steps_follow_the_plan_unless_every_step_pays(museum_pnpy: Deployment, museum: Deployment) -> None:
@@ -112,11 +126,15 @@ def test_horizon_counts_the_longest_tour(museum: Deployment) -> None:
     assert museum.horizon == 1 + 1 + 18 + 1 + 1
 
 
-def test_learn_space_command() -> None:
+def test_learn_space_command(museum_asked: Path) -> None:
     res = run_cli("learn", "space", str(MUSEUM))
     assert res.code == 0, res.err
+    assert "= 33792 states" in res.out  # the paper's state space
+    assert "condition features" not in res.out and "rewarded steps: describeExhibit" in res.out
+    res = run_cli("learn", "space", str(museum_asked))
+    assert res.code == 0, res.err
     assert "= 67584 states" in res.out  # the paper's 33,792 states x the visitorAsked bit
-    assert "condition features: visitorAsked" in res.out and "rewarded steps: describeExhibit" in res.out
+    assert "condition features: visitorAsked" in res.out
     assert "8 describeExhibit      2*, 3*, 4*, 5*, 6*, 7*+, 9, 10" in res.out
 
 
