@@ -233,6 +233,10 @@ class Deployment:
         return len(self.actions)
 
     def encode(self, s: MdpState) -> int:
+        """The state's dense id; ValueError for a state of another layout (a store written by
+        plans with other features), so it is never mistaken for one of this deployment."""
+        if len(s.flags) != self.n_flags:
+            raise ValueError(f"state {s.key()!r} has {len(s.flags)} flags, this deployment {self.n_flags}")
         bits = 0
         for i, f in enumerate(s.flags):
             if f:

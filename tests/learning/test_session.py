@@ -123,6 +123,28 @@ def test_store_records_steps_and_warm_start_rebuilds_the_model(deployment, tmp_p
     store.close()
 
 
+def test_warm_start_skips_steps_of_another_state_layout(deployment, tmp_path: Path) -> None:
+    """A store written by plans whose learner saw one bit more (the visitorAsked condition)
+    holds states this deployment cannot number: warm start skips them instead of failing or
+    mistaking them for its own; the same store warm-starts the plans that wrote it."""
+    for f in MUSEUM.parent.iterdir():
+        if f.is_file():
+            (tmp_path / f.name).write_bytes(f.read_bytes())
+    plan = tmp_path / MUSEUM.name
+    plan.write_text(plan.read_text().replace("  features: [gotoExhibit_*]", "  features: [gotoExhibit_*, visitorAsked]", 1))
+    wider = load_deployment([str(plan)])
+    assert wider.n_flags == deployment.n_flags + 1
+    store = EpisodeStore(tmp_path / "wide.db")
+    run_episode(LearningSession(wider, policy="static", seed=1, store=store), "art")
+    assert LearningSession(wider, policy="ucbvi", seed=1).warm_start_from_store(store) > 0
+    narrow = LearningSession(deployment, policy="ucbvi", seed=1)
+    assert narrow.warm_start_from_store(store) == 0
+    assert narrow.agent.n_visited_pairs == 0
+    with pytest.raises(ValueError, match="flags, this deployment"):
+        deployment.encode(state_from_key(next(iter(store.steps())).state))
+    store.close()
+
+
 def test_unknown_policy_is_refused(deployment) -> None:
     with pytest.raises(ValueError, match="unknown policy"):
         LearningSession(deployment, policy="clever")
