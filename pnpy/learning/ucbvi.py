@@ -137,15 +137,11 @@ class UCBVI:
         if bonus not in BONUSES:
             raise ValueError(f"bonus must be one of {', '.join(BONUSES)}, got {bonus!r}")
         self.bonus = bonus
-        if not (isinstance(bonus_scale, (int, float)) and math.isfinite(bonus_scale) and bonus_scale >= 0):
-            raise ValueError(f"bonus_scale must be a finite number >= 0, got {bonus_scale!r}")
-        self.bonus_scale = float(bonus_scale)
+        self.bonus_scale = _non_negative(bonus_scale, "bonus_scale")
         if untried not in UNTRIED:
             raise ValueError(f"untried must be one of {', '.join(UNTRIED)}, got {untried!r}")
         self.untried = untried
-        if not (isinstance(greedy_pessimism, (int, float)) and math.isfinite(greedy_pessimism) and greedy_pessimism >= 0):
-            raise ValueError(f"greedy_pessimism must be a finite number >= 0, got {greedy_pessimism!r}")
-        self.greedy_pessimism = float(greedy_pessimism)
+        self.greedy_pessimism = _non_negative(greedy_pessimism, "greedy_pessimism")
         if optimism not in OPTIMISM:
             raise ValueError(f"optimism must be one of {', '.join(OPTIMISM)}, got {optimism!r}")
         self.optimism = optimism
@@ -381,11 +377,6 @@ class UCBVI:
         self._greedy_v[self.horizon] = v_next
         for h in range(self.horizon - 1, -1, -1):
             q, best = self._stage_q(self._stages[h], h, v_next, n, bonus=False)
-            if self.greedy_pessimism and len(q):
-                stage = self._stages[h]  # a lower confidence bound: a pair seen a few times cannot win by luck
-                q = q - self.greedy_pessimism * np.sqrt(1.0 / stage.pair_count.view())
-                best = np.full(n, -np.inf)
-                np.maximum.at(best, stage.pair_state.view(), q)
             self._greedy_q[h] = q
             v_next = np.minimum(np.maximum(best, 0.0), self._cap[h])
             v_next[terminal] = 0.0
@@ -396,7 +387,8 @@ class UCBVI:
         self, stage: _Counts, h: int, v_next: np.ndarray, n_states_seen: int, bonus: bool
     ) -> tuple[np.ndarray, np.ndarray]:
         """Q_h of every visited pair of this stage, and max_a Q_h(s, a) per state (-inf if none);
-        `bonus`: with the exploration bonus (optimism), else the learned model alone."""
+        `bonus`: with the exploration bonus (optimism), else the learned model alone, less
+        `greedy_pessimism` * sqrt(1/N) (a pair seen a few times cannot win by luck)."""
         n_pairs = stage.pair_count.size
         best = np.full(n_states_seen, -np.inf)
         if n_pairs == 0:
@@ -419,6 +411,8 @@ class UCBVI:
                 np.minimum(q, cap, out=q)
                 if self._bounds:
                     np.minimum(q, self._pair_bounds(stage), out=q)
+        elif self.greedy_pessimism:
+            q -= self.greedy_pessimism * np.sqrt(1.0 / counts)
         np.maximum.at(best, stage.pair_state.view(), q)
         return q, best
 
@@ -584,6 +578,13 @@ def _positive_int(x: Any, name: str) -> int:
     if i < 1:
         raise ValueError(f"{name} must be >= 1, got {i}")
     return i
+
+
+def _non_negative(x: Any, name: str) -> float:
+    """x as a finite float >= 0, or a ValueError naming the argument."""
+    if not (isinstance(x, (int, float)) and math.isfinite(x) and x >= 0):
+        raise ValueError(f"{name} must be a finite number >= 0, got {x!r}")
+    return float(x)
 
 
 def _check_reward(r: Any) -> float:
