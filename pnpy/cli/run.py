@@ -177,8 +177,8 @@ def _learning_session(args: argparse.Namespace, plan: Any, store: Any, sinks: li
     session.begin_episode(
         runner.executor,
         runner.clock.now(),
-        episode_id=lambda: recorder.episode_id if recorder else None,
         clock=runner.clock.now,
+        owner=recorder,
     )
     return session
 

@@ -38,6 +38,7 @@ from pnpy.learning.policies import (
     UcbviPolicy,
     policy_named,
 )
+from pnpy.learning.sharing import EvidenceSharing
 from pnpy.learning.ucbvi import UCBVI
 from pnpy.settings import POLICIES, LearnerConfig
 
@@ -56,6 +57,17 @@ __all__ = [
     "state_from_key",
     "static_default",
 ]
+
+class EpisodeOwner(Protocol):
+    """Who owns the store episode a session writes its steps into (the runtime's episode
+    recorder): its id, and a hook run just before it closes the episode, so the session writes
+    its last step first whatever the order of the executor's observers."""
+
+    @property
+    def episode_id(self) -> int | None: ...
+
+    def before_end(self, hook: Callable[[], None]) -> None: ...
+
 
 class EngagementRecords(Protocol):
     """What the session needs of the engagement monitor: the record of an ended action."""
@@ -136,6 +148,8 @@ class LearningSession:
             greedy_pessimism=cfg.greedy_pessimism,
             optimism=cfg.optimism,
         )
+        self.sharing = EvidenceSharing(deployment, cfg.share) if cfg.share else None
+        """Who else a step teaches (`LearnerConfig.share`); None: each state learns alone."""
         self._episode: _Episode | None = None
         self._policy: SessionPolicy = chosen.bind(self)
         self.reward_mode = reward
@@ -182,24 +196,31 @@ class LearningSession:
         t: float = 0.0,
         episode_id: int | Callable[[], int | None] | None = None,
         clock: Callable[[], float] | None = None,
+        owner: EpisodeOwner | None = None,
     ) -> None:
         """Attach to an executor about to run one episode of one of the deployment's plans.
 
-        With a store, the session writes the episode's steps: into its own new episode, or
-        into `episode_id` (a number, or a callable read when steps are written) when another
-        observer, such as the episode recorder, owns the episode. `clock` stamps each step
-        (the run's clock; default: every step at `t`).
+        With a store, the session writes the episode's steps: into its own new episode, into
+        the episode of `owner` (an observer of the same run that owns it, such as the episode
+        recorder: its last step is written in the owner's `before_end` hook), or into
+        `episode_id` (a number, or a callable read when steps are written). `clock` stamps
+        each step (the run's clock; default: every step at `t`).
         """
         if executor.plan.name not in self.deployment.plans:
             raise ValueError(f"plan {executor.plan.name!r} is not part of this deployment")
+        if owner is not None and episode_id is not None:
+            raise ValueError("give the episode's owner or its id, not both")
         executor.policy = self._policy
-        # First in line: the last step is written before other observers close the episode.
-        executor.observers.insert(0, _SessionTracker(self))
+        executor.observers.append(_SessionTracker(self))
+        if owner is not None:
+            episode_id = _episode_of(owner)
         owns = episode_id is None and self.store is not None
         if owns:
             episode_id = self.store.begin_episode(executor.plan.name, self.policy_name, t)
-        self._episode = self.last_episode = _Episode(self, executor, episode_id, owns)
-        self._episode.clock = clock or (lambda: t)
+        episode = self._episode = self.last_episode = _Episode(self, executor, episode_id, owns)
+        episode.clock = clock or (lambda: t)
+        if owner is not None:
+            owner.before_end(episode.flush_last)
 
     def end_episode(self, t: float = 0.0) -> list[Step]:
         """Close the episode (called after the executor stopped): flush, learn, store."""
@@ -250,26 +271,46 @@ class LearningSession:
         bounds = dep.return_bounds(state) if self.learner.net_bounds else None
         self.agent.set_allowed(dep.encode(state), allowed, bounds)
 
+    def observe(self, h: int, state: MdpState, action: str, reward: float, next_state: MdpState) -> None:
+        """Give the agent one step (and, with `LearnerConfig.share`, its siblings at that weight).
+
+        ValueError or KeyError for a state or action outside this deployment."""
+        dep = self.deployment
+        terminal = next_state.terminal != NO_TERMINAL
+        s, a, s2 = dep.encode(state), dep.action_id[action], dep.encode(next_state)
+        self.tell_agent(state)
+        self.tell_agent(next_state)
+        self.agent.observe(h, s, a, reward, s2, terminal=terminal)
+        if self.sharing is None:
+            return
+        weight = self.sharing.weight
+        for sibling, sibling_next in self.sharing.siblings(state, action, next_state):
+            self.tell_agent(sibling)
+            self.tell_agent(sibling_next)
+            self.agent.observe(h, dep.encode(sibling), a, reward, dep.encode(sibling_next), terminal=terminal, weight=weight)
+
     def warm_start_from_store(self, store=None) -> int:
         """Initialise the agent's counts from every step in the store; returns the count."""
         store = store or self.store
         dep = self.deployment
-        rows = []
+        n = 0
         for tr in store.transitions():
-            try:
-                s = dep.encode(state_from_key(tr.state))
-                s2_state = state_from_key(tr.next_state)
-                s2 = dep.encode(s2_state)
-                a = dep.action_id[tr.action]
-            except (KeyError, ValueError):
-                continue  # a step of another deployment's vocabulary
             if tr.h >= dep.horizon:
                 continue
-            self.tell_agent(state_from_key(tr.state))
-            self.tell_agent(s2_state)
-            rows.append((tr.h, s, a, tr.reward, s2, s2_state.terminal != NO_TERMINAL))
-        self.agent.warm_start(rows)
-        return len(rows)
+            try:
+                state, next_state = state_from_key(tr.state), state_from_key(tr.next_state)
+                dep.encode(state), dep.encode(next_state), dep.action_id[tr.action]
+            except (KeyError, ValueError):
+                continue  # a step of another deployment's vocabulary
+            self.observe(tr.h, state, tr.action, tr.reward, next_state)
+            n += 1
+        self.agent.end_episode()
+        return n
+
+
+def _episode_of(owner: EpisodeOwner) -> Callable[[], int | None]:
+    """The owner's episode id, read when a step is written (the owner opens it on run start)."""
+    return lambda: owner.episode_id
 
 
 state_from_key = MdpState.from_key
@@ -370,16 +411,7 @@ class _Episode:
         dep = session.deployment
         assert step.next_state is not None
         if step.h < dep.horizon and session.learn:
-            session.tell_agent(step.state)
-            session.tell_agent(step.next_state)
-            session.agent.observe(
-                step.h,
-                dep.encode(step.state),
-                dep.action_id[step.action],
-                step.reward,
-                dep.encode(step.next_state),
-                terminal=terminal != NO_TERMINAL,
-            )
+            session.observe(step.h, step.state, step.action, step.reward, step.next_state)
         episode_id = self.episode_id
         if session.store is not None and episode_id is not None:
             session.store.record_step(

@@ -260,13 +260,17 @@ class UCBVI:
 
     # ---- learning ---------------------------------------------------------------------------------
 
-    def observe(self, h: int, s: int, a: int, r: float, s_next: int, terminal: bool = False) -> None:
+    def observe(
+        self, h: int, s: int, a: int, r: float, s_next: int, terminal: bool = False, weight: float = 1.0
+    ) -> None:
         """Add one step to the counts: at stage h, action a in s gave reward r and led to s_next.
 
         ``r`` is the reward of this step, in [0, 1], drawn by the caller (in the paper, from
         U(bin) of the engagement level of the state reached). ``terminal=True`` marks ``s_next`` as
         a state where episodes end: its value is 0 at every stage (matters with ``optimistic_init``,
-        where a never-acted state would otherwise be worth H-h). The policy changes only at
+        where a never-acted state would otherwise be worth H-h). ``weight`` in (0, 1] counts the
+        step as that fraction of one (evidence shared from a similar state, pnpy.learning.sharing);
+        ``n_observations`` counts the steps observed at full weight. The policy changes only at
         ``end_episode``.
         """
         h = self._check_h(h)
@@ -274,6 +278,8 @@ class UCBVI:
         a = self._check_action(a)
         s_next = self._check_state(s_next, "s_next")
         r = _check_reward(r)
+        if not (isinstance(weight, (int, float)) and 0.0 < weight <= 1.0):
+            raise ValueError(f"weight must be in (0, 1], got {weight!r}")
         stage = self._stages[h]
         key = s * self.n_actions + a
         lp = stage.pair_index.get(key)
@@ -285,10 +291,10 @@ class UCBVI:
             stage.pair_count.append(0.0)
             stage.pair_reward.append(0.0 if self._reward_fn is None else self._known_reward(h, s, a))
             stage.pair_reward_sq.append(0.0)
-        stage.pair_count.data[lp] += 1.0
+        stage.pair_count.data[lp] += weight
         if self._reward_fn is None:
-            stage.pair_reward.data[lp] += r
-            stage.pair_reward_sq.data[lp] += r * r
+            stage.pair_reward.data[lp] += weight * r
+            stage.pair_reward_sq.data[lp] += weight * r * r
         entry_key = lp * self.n_states + s_next
         le = stage.entry_index.get(entry_key)
         if le is None:
@@ -297,14 +303,15 @@ class UCBVI:
             stage.entry_pair.append(lp)
             stage.entry_next.append(self._index_of(s_next))
             stage.entry_count.append(0.0)
-        stage.entry_count.data[le] += 1.0
+        stage.entry_count.data[le] += weight
         if terminal:
             idx = self._compact[s_next]
             if not self._terminal.data[idx]:
                 self._terminal.data[idx] = True
                 self._dirty_from = self.horizon - 1
         self._visited.add(key)
-        self.n_observations += 1
+        if weight == 1.0:
+            self.n_observations += 1
         # Shared counts: a new observation changes every stage's Q.
         self._dirty_from = max(self._dirty_from, h if self.stage_counts else self.horizon - 1)
         self._version += 1
@@ -320,6 +327,13 @@ class UCBVI:
                 raise ValueError(f"transition {i} must be (h, s, a, r, s_next[, terminal]), got {t!r}")
             self.observe(*t)
         self._optimise()
+
+    def count(self, s: int, a: int, h: int = 0) -> float:
+        """N(s, a): how often a was observed in s (shared evidence at its weight); at stage h
+        with ``stage_counts``, else over all stages."""
+        stage = self._stages[self._check_h(h)]
+        lp = stage.pair_index.get(s * self.n_actions + a)
+        return 0.0 if lp is None else float(stage.pair_count.data[lp])
 
     def visited_pairs(self) -> set[tuple[int, int]]:
         """The (s, a) pairs observed at least once, at any stage."""

@@ -82,7 +82,7 @@ class TourSimulator:
             observers.append(recorder)
         runner = Runner(plan, self.bindings, clock, observers, conditions=kb, meta=meta)
         self.session.engagement = MonitorRecords(monitor)
-        self.session.begin_episode(runner.executor, t0, episode_id=_EpisodeId(recorder), clock=clock.now)
+        self.session.begin_episode(runner.executor, t0, clock=clock.now, owner=recorder)
         try:
             result = runner.run(max_seconds=self.max_seconds)
         finally:
@@ -97,13 +97,3 @@ class TourSimulator:
             sum(means) / len(means) if means else None,
             clock.now() - t0,
         )
-
-
-class _EpisodeId:
-    """The recorder's current episode id, read when the session writes a step."""
-
-    def __init__(self, recorder: EpisodeRecorder | None) -> None:
-        self.recorder = recorder
-
-    def __call__(self) -> int | None:
-        return self.recorder.episode_id if self.recorder is not None else None

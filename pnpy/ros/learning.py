@@ -20,7 +20,7 @@ from typing import Any
 from pnpy.core.choice_defaults import PlanDefaults
 from pnpy.core.executor import Executor, StepStarted
 from pnpy.core.plan import Plan
-from pnpy.learning.session import POLICIES, LearningSession, MonitorRecords
+from pnpy.learning.session import POLICIES, EpisodeOwner, LearningSession, MonitorRecords
 from pnpy.settings import LearnerConfig
 
 __all__ = ["POLICIES", "PlanDefaults", "PolicyControl", "PolicySwitcher"]
@@ -102,15 +102,16 @@ class PolicyControl:
         executor: Executor,
         monitor: Any,
         now: Callable[[], float],
-        episode_id: Callable[[], int | None] | None = None,
+        owner: EpisodeOwner | None = None,
     ) -> None:
-        """Attach to a run about to start; its steps go to ``episode_id()`` when a recorder owns it."""
+        """Attach to a run about to start; its steps go to the episode of `owner` (the episode
+        recorder) when one owns it."""
         session = self.session
         if session is None or not self.learns(executor.plan):
             executor.policy = PlanDefaults()
             return
         session.engagement = MonitorRecords(monitor)
-        session.begin_episode(executor, now(), episode_id=episode_id, clock=now)
+        session.begin_episode(executor, now(), clock=now, owner=owner)
 
     def end(self, t: float) -> None:
         """The run is over: flush the last step and learn from the episode."""

@@ -208,9 +208,7 @@ class Supervisor:
             executor_observers=[switcher],
         )
         self.policy.apply_pending()
-        self.policy.begin(
-            runner.executor, monitor, clock.now, (lambda: recorder.episode_id) if recorder is not None else None
-        )
+        self.policy.begin(runner.executor, monitor, clock.now, recorder)
         with self._lock:
             self._runner, self._kb = runner, kb
         try:

@@ -106,8 +106,8 @@ class StartReporter:
 
 
 class ReportingSession(LearningSession):
-    def begin_episode(self, executor, t=0.0, episode_id=None, clock=None):
-        super().begin_episode(executor, t, episode_id, clock)
+    def begin_episode(self, executor, t=0.0, episode_id=None, clock=None, owner=None):
+        super().begin_episode(executor, t, episode_id, clock, owner)
         executor.observers.append(StartReporter(self))
 
 

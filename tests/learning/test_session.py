@@ -148,3 +148,36 @@ def test_warm_start_skips_steps_of_another_state_layout(deployment, tmp_path: Pa
 def test_unknown_policy_is_refused(deployment) -> None:
     with pytest.raises(ValueError, match="unknown policy"):
         LearningSession(deployment, policy="clever")
+
+
+def test_last_step_is_written_although_the_recorder_sees_the_end_first(deployment, tmp_path: Path) -> None:
+    """The episode recorder is an observer before the session's tracker: its `before_end` hook
+    has the session write the last step (with the run's terminal outcome) before it closes."""
+    from pnpy.museum.exhibits import load_exhibits
+    from pnpy.museum.sim import TourSimulator
+    from pnpy.museum.visitor import load_visitor_model
+
+    with EpisodeStore(tmp_path / "episodes.db") as store:
+        session = LearningSession(deployment, policy="static", store=store)
+        sim = TourSimulator(session, load_exhibits(), load_visitor_model(), seed=3, store=store)
+        results = [sim.run_tour("art", 600.0 * i) for i in range(5)]
+        episodes = list(store.episodes())
+        assert [e.outcome for e in episodes] == [r.outcome for r in results]
+        for episode, result in zip(episodes, results):
+            steps = list(store.steps(episode.id))
+            assert len(steps) == result.actions
+            assert [s.h for s in steps] == list(range(len(steps)))
+            assert state_from_key(steps[-1].next_state).terminal == result.outcome
+
+
+def test_an_owner_and_an_episode_id_together_are_refused(deployment) -> None:
+    class Owner:
+        episode_id = 1
+
+        def before_end(self, hook) -> None:
+            pass
+
+    session = LearningSession(deployment)
+    ex = Executor(deployment.plans["art"], scripted_factory({}, 1), Conditions())
+    with pytest.raises(ValueError, match="not both"):
+        session.begin_episode(ex, episode_id=2, owner=Owner())

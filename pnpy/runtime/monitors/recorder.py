@@ -4,13 +4,15 @@ On `RunStarted` it begins an episode (plan, policy, start time on the run's cloc
 `ActionEngagement` the engagement monitor publishes is stored with it; `RunEnded` closes it
 with the run's outcome (the goal/fail place's name, or ``interrupted``, ``time-limit``,
 ``deadlock``). The learning layer adds its (state, action, next state, reward) steps to the
-same episode through ``recorder.episode_id``. An episode left open by a run that crashed is
-closed as ``aborted`` by ``close()`` (or by the store on its next open, if the process died).
+same episode through ``recorder.episode_id``, its last step from the ``before_end`` hook. An
+episode left open by a run that crashed is closed as ``aborted`` by ``close()`` (or by the store on
+its next open, if the process died).
 """
 
 from __future__ import annotations
 
 import logging
+from collections.abc import Callable
 from typing import Any
 
 from pnpy.runtime.monitors.events import ActionEngagement, RunEnded, RunStarted
@@ -39,6 +41,7 @@ class EpisodeRecorder(SinkBase):
         self.episodes: list[int] = []
         self.open = False
         self._last_t = 0.0
+        self._before_end: list[Callable[[], None]] = []
 
     def on_event(self, ev: object) -> None:
         if isinstance(ev, RunStarted):
@@ -59,10 +62,20 @@ class EpisodeRecorder(SinkBase):
             if self.open:
                 self._end(ev.outcome or ev.result, ev.t)
 
+    def before_end(self, hook: Callable[[], None]) -> None:
+        """Run `hook` once, just before the episode now open is closed (the learning session
+        writes its last step there, whatever the order of the run's observers)."""
+        self._before_end.append(hook)
+
     def _end(self, outcome: str, t: float) -> None:
         assert self.episode_id is not None
-        self.open = False
-        self.store.end_episode(self.episode_id, outcome, t)
+        hooks, self._before_end = self._before_end, []
+        try:
+            for hook in hooks:
+                hook()
+        finally:
+            self.open = False
+            self.store.end_episode(self.episode_id, outcome, t)
 
     def close(self) -> None:
         """Close an episode the run left open (as ``aborted``); the store itself stays open."""
