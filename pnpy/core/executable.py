@@ -72,13 +72,23 @@ _NO_PARAMS: Mapping[str, Any] = MappingProxyType({})
 
 class ExecutableBase:
     """No-op defaults for every hook of `Executable`: an executable that does nothing, never
-    finishes and never fails. Subclasses override what they need."""
+    finishes and never fails. Subclasses override what they need.
+
+    ``finished`` and ``failed`` are read-only here, as in `Executable`: a subclass overrides them
+    with a property, or with a class attribute (``finished = False``) that its instances may then
+    set."""
 
     name: str = "?"
     reason: str | None = None
-    finished: bool = False
-    failed: bool = False
     params: Mapping[str, Any] = _NO_PARAMS
+
+    @property
+    def finished(self) -> bool:
+        return False
+
+    @property
+    def failed(self) -> bool:
+        return False
 
     def start(self) -> None:
         pass

@@ -504,9 +504,9 @@ class Executor:
             marker = getattr(ex, "mark_failed", None)
             if marker is not None:
                 marker("exception", exc)
-        self._emit(
-            ActionEvent(self.step_count, ERROR, name or getattr(ex, "name", "?"), place, self.path, reason=repr(exc))
-        )
+        if not name:
+            name = getattr(ex, "name", "?")
+        self._emit(ActionEvent(self.step_count, ERROR, name, place, self.path, reason=repr(exc)))
 
     # -- conditions -----------------------------------------------------------------------
 
@@ -632,9 +632,9 @@ class SubPlanExecutable(ExecutableBase):
         return ENDED_STATE, None
 
     @property
-    def finished(self) -> bool:  # type: ignore[override]
+    def finished(self) -> bool:
         return self.child.status == GOAL
 
     @property
-    def failed(self) -> bool:  # type: ignore[override]
+    def failed(self) -> bool:
         return self.child.status == FAIL

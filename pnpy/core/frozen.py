@@ -13,11 +13,14 @@ stays what ``@dataclass(frozen=True)`` made it: same fields, defaults, ``repr``,
 from __future__ import annotations
 
 import dataclasses
-from typing import Any, TypeVar
+from typing import TYPE_CHECKING, Any, TypeVar
+
+if TYPE_CHECKING:
+    from _typeshed import DataclassInstance
 
 __all__ = ["quick_init"]
 
-T = TypeVar("T")
+T = TypeVar("T", bound="DataclassInstance")
 
 
 def quick_init(cls: type[T]) -> type[T]:
@@ -51,5 +54,6 @@ def quick_init(cls: type[T]) -> type[T]:
     init = namespace["__init__"]
     init.__qualname__ = f"{cls.__qualname__}.__init__"
     init.__module__ = cls.__module__
-    cls.__init__ = init  # type: ignore[misc]
+    # Replacing the method is what this decorator does: setattr, as mypy refuses assigning to a method.
+    setattr(cls, "__init__", init)  # noqa: B010
     return cls

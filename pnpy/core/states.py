@@ -30,7 +30,9 @@ else:  # pragma: no cover - Python 3.10
         """`enum.StrEnum` of Python 3.11: members are strings, and print as their value."""
 
         __str__ = str.__str__
-        __format__ = str.__format__
+
+        def __format__(self, format_spec: str) -> str:
+            return str.__format__(self, format_spec)
 
 
 class PlanStatus(StrEnum):

@@ -218,11 +218,11 @@ class BoundAction(ExecutableBase):
             self._stop(ENDED, STOPPED)
 
     @property
-    def finished(self) -> bool:  # type: ignore[override]
+    def finished(self) -> bool:
         return self.life.state is FINISHED
 
     @property
-    def failed(self) -> bool:  # type: ignore[override]
+    def failed(self) -> bool:
         return self.life.state is FAILED
 
     # -- for monitors ---------------------------------------------------------------------------
