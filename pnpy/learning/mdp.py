@@ -20,11 +20,20 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, replace
+from typing import Any
 
 from pnpy.core.levels import LEVELS
 from pnpy.core.plan import Plan
 from pnpy.core.plan_meta import LearningSpec
-from pnpy.learning.space import ActionGraph, action_graph, horizon, option_starts, return_bounds, successor_table
+from pnpy.learning.space import (
+    ActionGraph,
+    Successors,
+    action_graph,
+    horizon,
+    option_starts,
+    return_bounds,
+    successor_table,
+)
 
 NO_TERMINAL = "none"
 
@@ -308,7 +317,7 @@ class Deployment:
         """C_s: the learnable actions the net lets start next from this marking."""
         return sorted(self.action_id[a] for a in self.graphs[plan].next_from(marking))
 
-    def successor_table(self):
+    def successor_table(self) -> dict[str, Successors]:
         return successor_table(list(self.graphs.values()))
 
     def decision_states(self) -> dict[tuple[str, tuple[int, ...], str], frozenset[str]]:
@@ -370,12 +379,13 @@ class Deployment:
 
     def admissible_pairs(self) -> int:
         """How many (state, action) pairs the nets admit over all reachable decision states."""
-        per_state = len(LEVELS) * 2**self.n_condition_flags
+        per_state: int = len(LEVELS) * 2**self.n_condition_flags  # int ** int is typed Any; the count is >= 0
         return sum(len(c) for c in self.decision_states().values()) * per_state
 
 
-def load_deployment(paths: Iterable[str], **kwargs) -> Deployment:
-    """A deployment from plan files (a template file may give several plans)."""
+def load_deployment(paths: Iterable[str], **kwargs: Any) -> Deployment:
+    """A deployment from plan files (a template file may give several plans); `kwargs` are
+    `Deployment`'s options."""
     from pnpy.formats.loader import load_plans
 
     plans: list[Plan] = []

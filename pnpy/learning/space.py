@@ -13,11 +13,10 @@ from __future__ import annotations
 
 import math
 from collections import defaultdict
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 from pnpy.core.plan import Plan
-from pnpy.petri.net import Marking
 from pnpy.petri.reachability import Reachability, explore
 
 
@@ -62,7 +61,7 @@ class ActionGraph:
     entered_by: dict[int, set[str]] = field(default_factory=dict)
     """Marking index -> the actions whose start transition leads into it."""
 
-    def next_from(self, marking: Marking | list[int]) -> frozenset[str]:
+    def next_from(self, marking: Sequence[int]) -> frozenset[str]:
         """`next` of any reachable marking (empty for markings the analysis never saw)."""
         i = self.reach.index_of(tuple(marking))
         return self.next_actions[i] if i is not None else frozenset()
