@@ -159,7 +159,8 @@ def parse_rule_node(node: yaml.Node, source: str) -> Rule:
 def _last(do_node: yaml.Node) -> yaml.Node:
     """The node of a `do:` that holds its ending (the last item of a list)."""
     if isinstance(do_node, yaml.SequenceNode) and do_node.value:
-        return do_node.value[-1]
+        items: list[yaml.Node] = do_node.value  # PyYAML's stubs leave a node's value untyped
+        return items[-1]
     return do_node
 
 

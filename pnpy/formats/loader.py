@@ -35,7 +35,8 @@ def _reader(suffix: str) -> Reader:
         ".plan": ("pnpy.formats.textplan", "read_text_plan"),
     }
     module, func = modules[suffix]
-    return getattr(importlib.import_module(module), func)
+    reader: Reader = getattr(importlib.import_module(module), func)
+    return reader
 
 
 def load_plan(path: str | Path, resolve_subplans: bool = True, _stack: tuple[str, ...] = ()) -> Plan:

@@ -8,6 +8,7 @@ can open what pnpy writes.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from pathlib import Path
 from xml.sax.saxutils import escape, quoteattr
 
@@ -64,7 +65,7 @@ def read_pnml(data: bytes, source: str, strict_calls: bool = True) -> Plan:
     return builder.build()
 
 
-def _net_children(net: Node):
+def _net_children(net: Node) -> Iterator[Node]:
     """Places, transitions, arcs and comments, also inside PNML `page` elements."""
     for child in net.children:
         if child.tag == "page":
@@ -198,8 +199,8 @@ def layout_positions(plan: Plan) -> dict[tuple[str, int], tuple[float, float]]:
         return positions
     succ: dict[tuple[str, int], list[tuple[str, int]]] = {}
     for arc in net.arcs:
-        p, t = ("p", arc.place), ("t", arc.transition)
-        a, b = (t, p) if arc.output else (p, t)
+        pk, tk = ("p", arc.place), ("t", arc.transition)
+        a, b = (tk, pk) if arc.output else (pk, tk)
         succ.setdefault(a, []).append(b)
     depth: dict[tuple[str, int], int] = {}
     frontier = [("p", i) for i, m in enumerate(net.initial) if m > 0] or ([("p", 0)] if plan.places else [])

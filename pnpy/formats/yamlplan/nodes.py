@@ -14,8 +14,31 @@ from typing import Any
 import yaml
 
 from pnpy.core.checks import did_you_mean  # re-exported for the compiler's modules
-from pnpy.core.located_yaml import fail  # noqa: F401  (re-exported: the compiler's located errors)
+from pnpy.core.located_yaml import fail  # re-exported: the compiler's located errors
 from pnpy.core.located_yaml import node_location as loc
+
+__all__ = [
+    "BOOL",
+    "FLOAT",
+    "INT",
+    "NULL",
+    "STR",
+    "Map",
+    "boolean",
+    "construct",
+    "did_you_mean",
+    "fail",
+    "integer",
+    "is_null",
+    "kind",
+    "loc",
+    "mapping",
+    "scalar",
+    "seconds",
+    "sequence",
+    "text",
+    "text_list",
+]
 
 STR = "tag:yaml.org,2002:str"
 INT = "tag:yaml.org,2002:int"

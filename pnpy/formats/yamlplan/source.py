@@ -9,7 +9,7 @@ from pathlib import Path
 import yaml
 
 from pnpy.core.diagnostics import Location, PlanError
-from pnpy.core.located_yaml import (  # noqa: F401  (re-exported)
+from pnpy.core.located_yaml import (  # re-exported (__all__)
     CORE_TAGS,
     MAX_DEPTH,
     MAX_EXPANDED_CHARS,
@@ -20,6 +20,19 @@ from pnpy.core.located_yaml import (  # noqa: F401  (re-exported)
     fail,
     parse_yaml,
 )
+
+__all__ = [
+    "CORE_TAGS",
+    "MAX_DEPTH",
+    "MAX_EXPANDED_CHARS",
+    "MAX_FILE_BYTES",
+    "MAX_NODES",
+    "STANDARD_TAG",
+    "check_tree",
+    "fail",
+    "parse_yaml",
+    "read_data_file",
+]
 
 
 def read_data_file(path: Path, shown: str, where: yaml.Node) -> yaml.Node:

@@ -306,17 +306,21 @@ class Expander:
 
 
 def _step_into(node: yaml.Node, part: str, path: str, where: yaml.Node) -> yaml.Node:
+    # PyYAML's stubs leave a node's value untyped: a mapping's is its (key, value) node pairs,
+    # a sequence's its item nodes.
     if isinstance(node, yaml.MappingNode):
-        for k, v in node.value:
+        pairs: list[tuple[yaml.Node, yaml.Node]] = node.value
+        for k, v in pairs:
             if isinstance(k, yaml.ScalarNode) and k.value == part:
                 return v
-        keys = [k.value for k, _ in node.value if isinstance(k, yaml.ScalarNode)]
+        keys = [k.value for k, _ in pairs if isinstance(k, yaml.ScalarNode)]
         raise fail(f"${{{path}}}: no key {part!r}{did_you_mean(part, keys)}", where)
     if isinstance(node, yaml.SequenceNode) and part.isdigit():
+        items: list[yaml.Node] = node.value
         index = int(part)
-        if index < len(node.value):
-            return node.value[index]
-        raise fail(f"${{{path}}}: index {index} is past the end of a list of {len(node.value)}", where)
+        if index < len(items):
+            return items[index]
+        raise fail(f"${{{path}}}: index {index} is past the end of a list of {len(items)}", where)
     raise fail(f"${{{path}}}: cannot take {part!r} of {kind(node)}", where)
 
 
