@@ -116,7 +116,7 @@ class Runner:
         )
         self.monitors.attach(self.executor)
         self.stop_event = threading.Event()
-        self.stop_reason = INTERRUPTED
+        self.stop_reason: str = INTERRUPTED
 
     def _track(self, inst: BoundAction) -> None:
         if len(self._instances) >= 32:  # drop the ones that are done, now and then (dispose skips them anyway)

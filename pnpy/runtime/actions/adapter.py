@@ -52,7 +52,7 @@ STOPPED = "stopped"
 """The reason given to ``on_stop(ENDED, reason)`` when the run stopped with the action paused."""
 
 _LOGGERS: dict[str, logging.Logger] = {}
-_LEGACY_ON_STOP: dict[type, bool] = {}
+_LEGACY_ON_STOP: dict[type[Action], bool] = {}
 
 
 def _logger(name: str) -> logging.Logger:
@@ -62,7 +62,7 @@ def _logger(name: str) -> logging.Logger:
     return found
 
 
-def legacy_on_stop(cls: type) -> bool:
+def legacy_on_stop(cls: type[Action]) -> bool:
     """Whether ``cls.on_stop`` is the one-argument form ``on_stop(reason)`` of earlier releases
     (called with one string: ``finished``, ``ended``, ``stopped`` or the failure reason)."""
     found = _LEGACY_ON_STOP.get(cls)

@@ -25,10 +25,13 @@ from __future__ import annotations
 import fnmatch
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from pnpy.core.diagnostics import Location, PlanError, display_path
 from pnpy.core.located_yaml import Node, YamlLocError, load_located
+
+if TYPE_CHECKING:
+    from pnpy.runtime.actions.api import Action
 
 __all__ = ["BindingEntry", "BindingError", "Bindings", "ConditionsConfig", "load_bindings", "parse_bindings"]
 
@@ -76,7 +79,7 @@ class Bindings:
     actions_dirs: list[Path] = field(default_factory=list)
     conditions: ConditionsConfig = field(default_factory=ConditionsConfig)
     source: str = "<bindings>"
-    classes: dict[str, Any] = field(default_factory=dict)
+    classes: dict[str, type[Action]] = field(default_factory=dict)
     """impl reference -> class, for bindings made in code (skips the registry)."""
 
     def match(self, name: str) -> BindingEntry | None:

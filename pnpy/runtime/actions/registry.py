@@ -24,7 +24,7 @@ import logging
 import sys
 import traceback
 from collections.abc import Iterable
-from importlib.metadata import entry_points
+from importlib.metadata import EntryPoint, entry_points
 from pathlib import Path
 from types import ModuleType
 
@@ -187,7 +187,7 @@ class Registry:
             raise RegistryError(f"{ref!r} is {obj!r}, not a subclass of pnpy.runtime.actions.Action")
         return obj  # type: ignore[return-value]
 
-    def _entry_points(self) -> list:
+    def _entry_points(self) -> list[EntryPoint]:
         if not self.use_entry_points:
             return []
         try:

@@ -19,12 +19,13 @@ from __future__ import annotations
 
 import logging
 from collections import deque
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from typing import Any
 
 from pnpy.core.clock import Clock
 from pnpy.core.executable import ExecutableBase, exit_status_of
 from pnpy.core.executor import ActionEvent, Executor, PlanEnded, StepStarted, SubPlanExecutable, TransitionFired
+from pnpy.core.plan import Plan
 from pnpy.core.states import EventKind
 from pnpy.runtime.monitors.events import (
     HUB_EVENTS,
@@ -73,8 +74,8 @@ class Monitors:
         self._last: dict[str, list[int]] = {}
         self._fired_ids: dict[str, list[str]] = {}
         self._chosen: dict[str, dict[str, str]] = {}
-        self._moved: dict[int, tuple[tuple[int, ...], list[str], Any]] = {}
-        """Per plan (by id): each transition's touched places, the transitions' and places' ids."""
+        self._moved: dict[int, tuple[tuple[tuple[int, ...], ...], list[str], Plan]] = {}
+        """Per plan (by id): each transition's touched places, the transitions' ids, the plan."""
         self._wanted: frozenset[type] = frozenset()
         self._wired = -1
         self._kinds = {
@@ -85,7 +86,7 @@ class Monitors:
             EventKind.RESUME: self._action_resumed,
             EventKind.ERROR: self._action_error,
         }
-        self._types = {
+        self._types: dict[type, Callable[[Any], None]] = {
             ActionEvent: self._action,
             TransitionFired: self._fired,
             StepStarted: self._step_started,
@@ -247,8 +248,8 @@ class Monitors:
                 tuple(sorted({p for p, _ in net.inputs(t)} | {p for p, _ in net.outputs(t)}))
                 for t in range(len(plan.transitions))
             )
-            found = self._moved[id(plan)] = (touched, [t.id for t in plan.transitions], plan)  # type: ignore[assignment]
-        return found[0], found[1]  # type: ignore[return-value]
+            found = self._moved[id(plan)] = (touched, [t.id for t in plan.transitions], plan)
+        return found[0], found[1]
 
     def _fired(self, ev: TransitionFired) -> None:
         ex = self._executors.get(ev.plan)

@@ -10,7 +10,7 @@ them; a plain object with ``on_event`` alone still works (it receives every even
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any, ClassVar, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 if TYPE_CHECKING:
     from pnpy.runtime.monitors.hub import Monitors
@@ -21,7 +21,10 @@ __all__ = ["Sink", "SinkBase"]
 class Sink(Protocol):
     """A monitor sink (see the module docstring)."""
 
-    wants: ClassVar[frozenset[type] | None] | frozenset[type] | None
+    @property
+    def wants(self) -> frozenset[type] | None:
+        """Read only: a class attribute, an instance attribute or a property does."""
+        ...
 
     def on_event(self, event: Any) -> None: ...
 
