@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from typing import TypeVar
+
+T = TypeVar("T")
 
 EXIT_OK, EXIT_ERROR, EXIT_USAGE, EXIT_PLAN_FAILED, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
 
@@ -11,9 +14,9 @@ class UsageError(Exception):
     """A command line that does not make sense (exit 2)."""
 
 
-def key_values(items: Sequence[str], what: str, convert: Callable[[str], object]) -> dict:
+def key_values(items: Sequence[str], what: str, convert: Callable[[str], T]) -> dict[str, list[T]]:
     """`NAME=VALUE` options -> {name: [converted values in order]} (UsageError if malformed)."""
-    out: dict = {}
+    out: dict[str, list[T]] = {}
     for item in items:
         name, sep, value = item.partition("=")
         if not sep or not name:

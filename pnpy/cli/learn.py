@@ -6,7 +6,7 @@ import argparse
 import json
 
 
-def register(sub: argparse._SubParsersAction) -> None:
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser("learn", help="the learning layer: state space, episode store")
     verbs = p.add_subparsers(dest="learn_command", metavar="VERB")
 
@@ -20,7 +20,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     e.add_argument("store")
     e.add_argument("--out", required=True)
     e.set_defaults(func=cmd_export)
-    p.set_defaults(func=lambda args: (p.print_help(), 2)[1])
+
+    def usage(args: argparse.Namespace) -> int:
+        p.print_help()
+        return 2
+
+    p.set_defaults(func=usage)
 
 
 def cmd_space(args: argparse.Namespace) -> int:
@@ -44,8 +49,8 @@ def cmd_space(args: argparse.Namespace) -> int:
                     "admissible_pairs": pairs,
                     "horizon": dep.horizon,
                     "successors": {
-                        a: {"always": sorted(r.always, key=dep.action_id.get),
-                            "conditional": sorted(r.conditional, key=dep.action_id.get),
+                        a: {"always": sorted(r.always, key=dep.action_id.__getitem__),
+                            "conditional": sorted(r.conditional, key=dep.action_id.__getitem__),
                             "plans": {b: sorted(ps) for b, ps in r.plans.items()}}
                         for a, r in table.items()
                     },
@@ -81,7 +86,7 @@ def cmd_space(args: argparse.Namespace) -> int:
             print(f"  {dep.action_id[a]:>2} {a:<{width}}  (never executed)")
             continue
         cells = []
-        for b in sorted(row.all, key=dep.action_id.get):
+        for b in sorted(row.all, key=dep.action_id.__getitem__):
             mark = ("*" if b in row.conditional else "") + ("+" if row.plans.get(b, set()) != all_plans else "")
             cells.append(f"{dep.action_id[b]}{mark}")
         print(f"  {dep.action_id[a]:>2} {a:<{width}}  {', '.join(cells)}")

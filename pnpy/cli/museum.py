@@ -5,12 +5,16 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from pnpy.cli.common import UsageError
 from pnpy.museum.visitor import DEFAULT_MODEL
 
+if TYPE_CHECKING:  # imported where used, so that the command line loads only what it runs
+    from pnpy.museum.reference import PolicyStats, Reference
 
-def register(sub: argparse._SubParsersAction) -> None:
+
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """Add `pnpy museum best-fixed` to the command line."""
     museum = sub.add_parser("museum", help="museum study helpers: best-fixed")
     verbs = museum.add_subparsers(dest="museum_command", metavar="COMMAND")
@@ -73,7 +77,7 @@ def _change(a: float, b: float) -> str:
     return "-" if not b else f"{100 * (a - b) / b:+.1f}%"
 
 
-def format_reference(ref) -> str:
+def format_reference(ref: Reference) -> str:
     """The reference as a table: per tour and pooled, the winner, static, and the change."""
     head = f"{'tour':<10}{'':<8}{'policy (order / more)':<30}{'exhibits [95% CI]':<20}{'completed [95% CI]':<22}"
     head += f"{'ended [95% CI]':<22}engagement"
@@ -84,7 +88,7 @@ def format_reference(ref) -> str:
         head,
     ]
 
-    def rows(name: str, label: str, best, static, static_label: str) -> None:
+    def rows(name: str, label: str, best: PolicyStats, static: PolicyStats, static_label: str) -> None:
         for tag, pol, st in (("best", label, best), ("static", static_label, static)):
             lines.append(
                 f"{name if tag == 'best' else '':<10}{tag:<8}{pol:<30}{_ci(st.exhibits_mean, st.exhibits_ci):<20}"

@@ -11,10 +11,15 @@ import json
 import sys
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from pnpy.cli.common import EXIT_ERROR, EXIT_OK, UsageError, key_values, non_negative_int
 from pnpy.core.diagnostics import Diagnostic, Location, PlanError, display_path
+
+if TYPE_CHECKING:  # imported where used, so that a command loads only what it runs
+    from pnpy.core.plan import Plan
+    from pnpy.tools.analysis import PlanAnalysis
+    from pnpy.tools.dryrun import DryRunRecord
 
 # -- validate -----------------------------------------------------------------------------
 
@@ -160,7 +165,7 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def analysis_json(a) -> dict:
+def analysis_json(a: PlanAnalysis) -> dict[str, Any]:
     plan, reach = a.plan, a.reach
     return {
         "plan": plan.name,
@@ -199,7 +204,7 @@ def cmd_render(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def parse_marking(plan, text: str) -> list[int]:
+def parse_marking(plan: Plan, text: str) -> list[int]:
     """`P1=1,goal=2` (place ids or labels) -> a full marking."""
     marking = [0] * plan.net.n_places
     for item in text.split(","):
@@ -250,7 +255,7 @@ def cmd_dry_run(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def print_dry_run(plan, record) -> None:
+def print_dry_run(plan: Plan, record: DryRunRecord) -> None:
     """A readable account: one line per step that did something, then the result."""
     by_step: dict[int, list[str]] = {}
     for step, kind, action in record.events:
@@ -271,7 +276,7 @@ def print_dry_run(plan, record) -> None:
 # -- parser -------------------------------------------------------------------------------
 
 
-def register(sub: argparse._SubParsersAction) -> None:
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """validate, analyze, render, convert and dry-run."""
     p = sub.add_parser("validate", help="check plans; errors and warnings as file:line:col")
     p.add_argument("plans", nargs="+", metavar="PLAN|DIR")

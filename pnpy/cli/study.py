@@ -9,7 +9,7 @@ from pnpy.cli.common import UsageError
 from pnpy.settings import POLICIES
 
 
-def register(sub: argparse._SubParsersAction) -> None:
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     from pnpy.museum.study import TOURS_PER_WEEK, StudyConfig
 
     d = StudyConfig(out=Path("."))

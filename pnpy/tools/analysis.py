@@ -11,7 +11,7 @@ import itertools
 import re
 from dataclasses import dataclass, field
 
-from pnpy.core.diagnostics import Diagnostic
+from pnpy.core.diagnostics import Diagnostic, Location
 from pnpy.core.guards import Guard
 from pnpy.core.plan import Plan
 from pnpy.petri.reachability import Reachability, explore
@@ -192,13 +192,13 @@ def reachability_warnings(analysis: PlanAnalysis, verbose: bool = False) -> list
         tr = plan.transitions[t]
         out.append(Diagnostic("warning", f"transition {describe_transition(plan, t)} can never fire", tr.location))
     for i in analysis.deadlocks[:3]:
-        where = plan.places[0].location if plan.places else _loc(plan)
+        location = plan.places[0].location if plan.places else _loc(plan)
         out.append(
             Diagnostic(
                 "warning",
                 f"the plan can get stuck in {describe_marking(plan, reach.markings[i])}:"
                 " no transition has the tokens to fire and neither goal nor fail is marked",
-                where,
+                location,
             )
         )
     if plan.goal_places and not analysis.goal_reachable:
@@ -224,9 +224,7 @@ def reachability_warnings(analysis: PlanAnalysis, verbose: bool = False) -> list
     return out
 
 
-def _loc(plan: Plan):
-    from pnpy.core.diagnostics import Location
-
+def _loc(plan: Plan) -> Location:
     return Location(plan.source)
 
 

@@ -10,10 +10,10 @@ from __future__ import annotations
 import json
 import re
 from dataclasses import dataclass, field
-from typing import IO
+from typing import IO, Any
 
 from pnpy.core.executable import scripted_factory
-from pnpy.core.executor import ActionEvent, ConditionsBase, Executor, PlanEnded
+from pnpy.core.executor import ActionEvent, ConditionsBase, Executor, Observer, PlanEnded
 from pnpy.core.plan import Plan
 
 TRACE_EVENTS = ("start", "end", "interrupt", "resume", "fail")
@@ -71,7 +71,7 @@ class DryRunRecord:
             if event.action is not None:
                 self.failure = (event.action, event.reason)
 
-    def normal_form(self) -> dict:
+    def normal_form(self) -> dict[str, Any]:
         """The form of `traces/cases.json`: sorted [event, action] pairs per step, result."""
         steps: dict[str, list[list[str]]] = {}
         for step, kind, action in self.events:
@@ -86,7 +86,7 @@ def dry_run(
     conditions: dict[str, list[tuple[int, int]]] | None = None,
     strict: bool = False,
     default_duration: int = 2,
-    observers: tuple = (),
+    observers: tuple[Observer, ...] = (),
     failures: dict[str, int] | None = None,
 ) -> DryRunRecord:
     """Run `plan` for at most `steps` steps with scripted actions and conditions; actions in
