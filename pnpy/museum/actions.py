@@ -41,7 +41,7 @@ class MuseumAction(Action):
             self.succeed()
 
     def _world(self) -> MuseumWorld:
-        world = getattr(self.ctx.kb, "world", None)
+        world: MuseumWorld | None = getattr(self.ctx.kb, "world", None)
         if world is None:
             raise RuntimeError(
                 f"{type(self).__name__} has no museum world to act in: run it with a TourKnowledge"

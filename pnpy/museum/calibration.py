@@ -27,6 +27,7 @@ import statistics as stats_mod
 import sys
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
+from typing import TypeVar
 
 from pnpy.core.diagnostics import PlanError
 from pnpy.core.levels import HIGH, LEVELS, LOW, MEDIUM, level_of
@@ -291,8 +292,11 @@ class CalibrationStats:
         return float("nan") if a is None or b is None else a - b
 
 
-def _tally(pairs: Iterable[tuple[object, bool]]) -> dict:
-    counts: dict[object, list[int]] = {}
+K = TypeVar("K")
+
+
+def _tally(pairs: Iterable[tuple[K, bool]]) -> dict[K, Share]:
+    counts: dict[K, list[int]] = {}
     for key, hit in pairs:
         c = counts.setdefault(key, [0, 0])
         c[0] += int(hit)

@@ -205,7 +205,7 @@ def _words(node: Node | None, what: str, where: Location) -> int:
     v = node.value
     if isinstance(v, bool) or not isinstance(v, int) or v < 0:
         raise ExhibitError(f"{what} must be a whole number of words >= 0, got {v!r}", node.loc)
-    return v
+    return int(v)
 
 
 def _point(node: Node | None, what: str, where: Location) -> tuple[float, float]:

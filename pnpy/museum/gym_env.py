@@ -41,7 +41,8 @@ try:
 except ImportError as exc:  # pragma: no cover - depends on the installed extras
     raise ImportError("pnpy.museum.gym_env needs gymnasium: pip install 'pnpy[gym]'") from exc
 
-from pnpy.learning.mdp import LEVELS, Deployment, MdpState
+from pnpy.core.levels import LEVELS
+from pnpy.learning.mdp import Deployment, MdpState
 from pnpy.learning.policies import ExternalPolicy
 from pnpy.learning.session import LearningSession, Step
 from pnpy.runtime.runner import INTERRUPTED, STEP_LIMIT, TIME_LIMIT
@@ -52,7 +53,7 @@ OBSERVATIONS = ("discrete", "multidiscrete")
 CUT_SHORT = (TIME_LIMIT, STEP_LIMIT, INTERRUPTED)
 """Run outcomes that truncate an episode rather than terminate it (the plan did not end)."""
 
-RunEpisode = Callable[[LearningSession, random.Random, dict], Any]
+RunEpisode = Callable[[LearningSession, random.Random, dict[str, Any]], Any]
 """Runs one episode: attach `session` to an executor of one of the deployment's plans
 (``session.begin_episode(executor)``), run it, ``session.end_episode()``; all randomness from
 the `random.Random` given; the dict is reset's ``options``. What it returns is ``info["result"]``."""
@@ -161,7 +162,7 @@ class _Holder:
             thread.stop()
 
 
-class PlanEnv(gym.Env):
+class PlanEnv(gym.Env[Any, Any]):
     """A deployment's episodes as a gymnasium environment (see the module docstring).
 
     `run_episode(session, rng, options)` runs one episode with the session attached (see
@@ -206,7 +207,7 @@ class PlanEnv(gym.Env):
         self._session.learn = False
         self.action_space = spaces.Discrete(deployment.n_actions)
         if observation == "discrete":
-            self.observation_space: spaces.Space = spaces.Discrete(deployment.n_states)
+            self.observation_space: spaces.Space[Any] = spaces.Discrete(deployment.n_states)
         else:
             self.observation_space = spaces.MultiDiscrete(self._radix())
         self._decision: Decision | None = None
@@ -277,7 +278,7 @@ class PlanEnv(gym.Env):
         ep = self._session.last_episode
         outcome = ep.executor.outcome if ep is not None else None
         state = self._final_state()
-        info: dict[str, Any] = {
+        info = {
             "action_mask": np.zeros(self.deployment.n_actions, dtype=np.int8),
             "state": state.key(),
             "plan": state.plan,
@@ -299,7 +300,7 @@ class PlanEnv(gym.Env):
         """Stop and join the worker of the episode in progress, if any (idempotent)."""
         self._holder.stop()
         self._decision = None
-        super().close()
+        super().close()  # type: ignore[no-untyped-call]  # gymnasium's Env.close is not annotated
 
     @property
     def episode_steps(self) -> list[Step]:
@@ -382,7 +383,7 @@ class _MuseumTours:
         self.tours = list(tours)
         self.t0 = t0
 
-    def __call__(self, session: LearningSession, rng: random.Random, options: dict) -> Any:
+    def __call__(self, session: LearningSession, rng: random.Random, options: dict[str, Any]) -> Any:
         plan = options.get("plan")
         if plan is None:
             plan = self.tours[rng.randrange(len(self.tours))]

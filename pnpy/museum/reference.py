@@ -35,9 +35,11 @@ import os
 import random
 import sys
 import time
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from types import ModuleType
+from typing import Any
 
 from pnpy.museum.calibration import MORE_RULES, SimTour, TourRun, gives_more, simulate_tour
 from pnpy.museum.exhibits import ExhibitMap, default_exhibits_path, load_exhibits
@@ -177,15 +179,16 @@ class Reference:
             raise ValueError(f"not a best-fixed reference: {exc}") from None
 
 
-def _stats(d: dict) -> PolicyStats:
-    return PolicyStats(**{k: tuple(v) if isinstance(v, list) else v for k, v in d.items()})
+def _stats(d: dict[str, Any]) -> PolicyStats:
+    fields: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v for k, v in d.items()}  # read from JSON
+    return PolicyStats(**fields)
 
 
-def _policy(d: dict) -> Policy:
+def _policy(d: dict[str, Any]) -> Policy:
     return Policy(tuple(d["order"]), d["rule"])
 
 
-def _tour_ref(d: dict) -> TourReference:
+def _tour_ref(d: dict[str, Any]) -> TourReference:
     return TourReference(
         tour=d["tour"],
         best=_policy(d["best"]),
@@ -339,7 +342,11 @@ def _init_worker(model: VisitorModel, exhibit_map: ExhibitMap) -> None:
     _WORKER.update(model=model, map=exhibit_map)
 
 
-def _job(args: tuple[str, list[int], list[Policy], bool, bool]) -> list[_Acc]:
+_Job = tuple[str, list[int], list[Policy], bool, bool]
+"""(tour, visitor seeds, candidates, branching, keep_per_tour): one chunk of a `_Batch`."""
+
+
+def _job(args: _Job) -> list[_Acc]:
     """Worker: accumulate every candidate over a chunk of visitor seeds."""
     tour, seeds, cands, branching, keep_per_tour = args
     model, exhibit_map = _WORKER["model"], _WORKER["map"]
@@ -366,7 +373,7 @@ class _Runner:
             ctx = multiprocessing.get_context("fork")
             self.pool = ctx.Pool(workers, initializer=_init_worker, initargs=(model, exhibit_map))
 
-    def map(self, jobs: list, on_done: Callable[[int], None]) -> list[list[_Acc]]:
+    def map(self, jobs: list[_Job], on_done: Callable[[int], None]) -> list[list[_Acc]]:
         results = []
         it = self.pool.imap(_job, jobs) if self.pool is not None else map(_job, jobs)
         for job, res in zip(jobs, it):
@@ -640,7 +647,7 @@ def _model_params(model: VisitorModel) -> str:
     return repr(sorted((k, repr(v)) for k, v in vars(model).items())) if hasattr(model, "__dict__") else type(model).__name__
 
 
-def cache_key(spec: str, params: dict, model: VisitorModel, exhibits_path: Path, settings: SearchSettings) -> str:
+def cache_key(spec: str, params: Mapping[str, object], model: VisitorModel, exhibits_path: Path, settings: SearchSettings) -> str:
     """Hash of everything the reference depends on: model, map, the stand-in's code, settings."""
     h = hashlib.sha256()
     parts: Iterable[bytes] = (
@@ -651,14 +658,14 @@ def cache_key(spec: str, params: dict, model: VisitorModel, exhibits_path: Path,
         _source_of(model),
         exhibits_path.read_bytes(),
         json.dumps(dataclasses.asdict(settings), sort_keys=True).encode(),
-        *(Path(m.__file__).read_bytes() for m in _stand_in_modules()),
+        *(Path(inspect.getfile(m)).read_bytes() for m in _stand_in_modules()),
     )
     for part in parts:
         h.update(hashlib.sha256(part).digest())
     return h.hexdigest()[:32]
 
 
-def _stand_in_modules() -> list:
+def _stand_in_modules() -> list[ModuleType]:
     from pnpy.museum import calibration, trace
 
     return [calibration, trace, sys.modules[__name__]]
@@ -668,7 +675,7 @@ def reference_for(
     model_spec: str = DEFAULT_MODEL,
     exhibits_path: str | Path | None = None,
     *,
-    model_params: dict | None = None,
+    model_params: Mapping[str, object] | None = None,
     use_cache: bool = True,
     progress: bool = False,
     workers: int | None = None,

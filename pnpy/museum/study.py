@@ -22,9 +22,12 @@ import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from pnpy.settings import DEFAULT_SIGMA, PAPER_LEARNER, LearnerConfig
+
+if TYPE_CHECKING:  # imported where used, so that importing the study stays light
+    from pnpy.learning.store import EpisodeStore
 
 TOURS_PER_WEEK = 2300 / (103 / 7)
 """The museum's rate in the static deployment: 2,300 tours in 103 days."""
@@ -167,8 +170,9 @@ def run_study(cfg: StudyConfig, echo: Callable[[str], None] = print) -> StudyRes
     return StudyResult(summary, table, figures, db, seconds)
 
 
-def summarise(store, admissible: int, agent_pairs: int | None = None) -> tuple[dict[str, Any], str]:
-    """summary.json's content and the printed table, from the store."""
+def summarise(store: EpisodeStore, admissible: int | None, agent_pairs: int | None = None) -> tuple[dict[str, Any], str]:
+    """summary.json's content and the printed table, from the store (`admissible`: the deployment's
+    admissible state-action pairs, None when unknown)."""
     from pnpy.report.figures import format_table
     from pnpy.report.metrics import exploration, load_tours, phase_table, relative_change
 

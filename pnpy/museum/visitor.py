@@ -194,7 +194,7 @@ def load_visitor_model(spec: str = DEFAULT_MODEL, **params: object) -> VisitorMo
     except AttributeError:
         raise VisitorModelError(f"visitor model {spec!r}: module {module_name!r} has no {attr!r}") from None
     try:
-        model = factory(**params)
+        model: VisitorModel = factory(**params)  # user code: checked for new_visitor below
     except TypeError as exc:
         raise VisitorModelError(f"visitor model {spec!r}: bad parameters: {exc}") from None
     if not callable(getattr(model, "new_visitor", None)):

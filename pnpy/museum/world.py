@@ -13,11 +13,15 @@ from __future__ import annotations
 import heapq
 import random
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from pnpy.engagement.base import EngagementSample
 from pnpy.museum.exhibits import ExhibitMap, action_kind
 from pnpy.museum.trace import TourTrace
 from pnpy.museum.visitor import Visitor, VisitorModel, VisitorResponse
+
+if TYPE_CHECKING:
+    from pnpy.runtime.knowledge.kb import KnowledgeBase
 
 
 class TimedSource:
@@ -63,7 +67,7 @@ class MuseumWorld:
         self.visitor: Visitor = model.new_visitor(tour, rng)
         self.trace = TourTrace(tour, exhibits.tours[tour].n_exhibits, t0)
         self.source = TimedSource()
-        self.kb = None  # the run's knowledge base, set by the simulator
+        self.kb: KnowledgeBase | None = None  # the run's knowledge base, set by the simulator
         self._drop: tuple[float, str] | None = None
 
     def begin(self, action: str, now: float) -> Happening:
