@@ -40,7 +40,8 @@ class EngagementNet(nn.Module):
 
     def features(self, frames: torch.Tensor) -> torch.Tensor:
         """Frames (N, 3, H, W) -> per-frame features (N, F); cached by streaming prediction."""
-        return self.trunk(frames)
+        features: torch.Tensor = self.trunk(frames)  # calling a torch module is typed Any
+        return features
 
     def temporal(self, features: torch.Tensor) -> torch.Tensor:
         """Feature windows (B, W, F) -> engagement (B,)."""

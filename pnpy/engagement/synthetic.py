@@ -21,9 +21,7 @@ def engagement_curve(times: np.ndarray, seed: int = 0) -> np.ndarray:
     freq = rng.uniform(0.02, 0.12, size=4)
     phase = rng.uniform(0, 2 * np.pi, size=4)
     amp = rng.uniform(0.5, 1.0, size=4)
-    raw = (amp[:, None] * np.sin(2 * np.pi * freq[:, None] * times[None, :] + phase[:, None])).sum(
-        0
-    )
+    raw: np.ndarray = (amp[:, None] * np.sin(2 * np.pi * freq[:, None] * times[None, :] + phase[:, None])).sum(0)
     raw = raw / amp.sum()  # in [-1, 1]
     return 0.5 + 0.45 * raw
 

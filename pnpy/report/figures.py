@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from pnpy.core.levels import HIGH, LEVELS, LOW, MEDIUM
 from pnpy.learning.store import EpisodeStore
@@ -25,6 +26,10 @@ from pnpy.report.metrics import (
     relative_change,
     weekly_series,
 )
+
+if TYPE_CHECKING:  # matplotlib is imported only when a figure is drawn
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
 
 __all__ = ["format_table", "write_figures"]
 
@@ -75,7 +80,7 @@ def format_table(
 # ------------------------------------------------------------------------------ plots
 
 
-def _figure(width: float, height: float):
+def _figure(width: float, height: float) -> Figure:
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
@@ -84,7 +89,7 @@ def _figure(width: float, height: float):
     return fig
 
 
-def _save(fig, path: Path, layout: bool = True) -> Path:
+def _save(fig: Figure, path: Path, layout: bool = True) -> Path:
     if layout:
         fig.tight_layout()
     try:
@@ -124,7 +129,7 @@ def _weekly_figure(weeks: Sequence[WeekStats], path: Path) -> Path:
     from matplotlib.patches import Patch
 
     fig = _figure(9, 14)
-    panels = [
+    panels: list[tuple[str, str, Sequence[float | None], str]] = [
         ("(a) tours per week", "tours", [float(w.tours) for w in weeks], "bar"),
         ("(b) exhibits visited per tour", "exhibits", [w.exhibits_mean for w in weeks], "line"),
         ("(c) tours completed (every exhibit)", "completed (%)", [100 * w.completion_rate for w in weeks], "line"),
@@ -168,7 +173,7 @@ def _weekly_figure(weeks: Sequence[WeekStats], path: Path) -> Path:
     return _save(fig, path, layout=False)
 
 
-def _stop_level_axes(ax, cells: Mapping[tuple[int, str], Share], stops: Sequence[int], title: str, ylabel: str) -> None:
+def _stop_level_axes(ax: Axes, cells: Mapping[tuple[int, str], Share], stops: Sequence[int], title: str, ylabel: str) -> None:
     """Grouped bars: one group per stop, one bar per engagement level (share in %)."""
     width = 0.26
     for j, level in enumerate(LEVELS):

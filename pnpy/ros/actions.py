@@ -74,7 +74,7 @@ class Endpoint:
         """Create the client or publisher on ``node`` (once, at start-up)."""
         b = self.binding
         if b.kind == "action":
-            from rclpy.action import ActionClient
+            from rclpy.action.client import ActionClient  # where it is defined (rclpy.action re-exports it implicitly)
 
             self.client = ActionClient(node, b.interface, b.name, callback_group=callback_group)
         elif b.kind == "srv":

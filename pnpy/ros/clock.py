@@ -32,7 +32,8 @@ class RosClock:
 
     def now(self) -> float:
         """Seconds on the node's clock."""
-        return self._clock.now().nanoseconds / 1e9
+        nanoseconds: int = self._clock.now().nanoseconds  # an rclpy Time
+        return nanoseconds / 1e9
 
     def tick(self) -> None:
         """Wait for the timer's next firing (or a ``wake``)."""

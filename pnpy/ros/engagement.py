@@ -19,7 +19,7 @@ from collections.abc import Callable
 from typing import Any
 
 from pnpy.core.diagnostics import Location
-from pnpy.engagement.base import CallbackSource, EngagementSample
+from pnpy.engagement.base import CallbackSource, EngagementSample, EngagementSource
 from pnpy.ros.config import EngagementConfig
 from pnpy.ros.expr import read_path
 
@@ -113,7 +113,7 @@ def _feed_source(config: EngagementConfig, now: Callable[[], float]) -> Any:
 class _Borrowed:
     """One run's view of a long-lived source: polls pass through, ``close`` does not."""
 
-    def __init__(self, source: Any) -> None:
+    def __init__(self, source: EngagementSource) -> None:
         self._source = source
 
     def poll(self, now: float) -> list[EngagementSample]:
@@ -123,6 +123,6 @@ class _Borrowed:
         """The run is over; the node's source stays open."""
 
 
-def borrowed(source: Any) -> _Borrowed:
+def borrowed(source: EngagementSource) -> _Borrowed:
     """A view of ``source`` for one engagement monitor."""
     return _Borrowed(source)

@@ -160,7 +160,8 @@ def _message_class(ros_type: str) -> type | None:
     pkg, name = parts[0], parts[-1]
     try:
         module = importlib.import_module(f"{pkg}.msg")
-        return getattr(module, name)
+        cls: type = getattr(module, name)  # a message package's module holds its classes
+        return cls
     except (ImportError, AttributeError):
         return None
 

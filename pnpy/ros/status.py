@@ -24,6 +24,7 @@ from collections.abc import Callable
 from typing import Any
 
 from pnpy.core.executor import SubPlanExecutable
+from pnpy.core.plan import PlanPlace
 from pnpy.runtime.monitors.events import RunEnded, RunStarted, StepDone, to_dict
 
 __all__ = ["StatusSink", "active_places_text", "dumps"]
@@ -46,7 +47,7 @@ def _clean(value: Any) -> Any:
     return value
 
 
-def _place_name(place: Any) -> str:
+def _place_name(place: PlanPlace) -> str:
     return place.name or place.id
 
 

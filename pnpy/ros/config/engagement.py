@@ -58,7 +58,7 @@ def parse_engagement(n: Any, cfg: RosConfig) -> EngagementConfig:
                 raise BindingError(str(exc), f["field"].loc) from None
             out.path = test.path
         try:
-            info = resolve_field(out.msg_cls, out.path, out.type_name)  # type: ignore[arg-type]
+            info = resolve_field(out.msg_cls, out.path, out.type_name)
         except InterfaceError as exc:
             raise BindingError(f"engagement: {exc}", (f.get("field") or f.get("type") or n).loc) from None
         if not info.is_number:
