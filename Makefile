@@ -1,12 +1,12 @@
 # Two commands set everything up on a fresh machine:
 #   make demo   runs the main job: the simulated museum study (pnpy study)
-#   make test   installs every extra, lints (ruff) and runs the whole test suite
+#   make test   installs every extra, lints (ruff), type-checks (mypy) and runs the whole test suite
 PYTHON ?= python3
 VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test lint install bench clean
+.PHONY: demo test lint typecheck install bench clean
 
 $(STAMP): pyproject.toml
 	# Graphviz draws plans (pnpy render); installed with apt when missing and we are root.
@@ -23,7 +23,11 @@ install: $(STAMP)
 lint: $(STAMP)
 	$(PY) -m ruff check .
 
-test: lint
+# What and how strictly: [tool.mypy] in pyproject.toml.
+typecheck: $(STAMP)
+	$(PY) -m mypy
+
+test: lint typecheck
 	$(PY) -m pytest -q -p no:cacheprovider $(PYTEST_ARGS)
 
 demo: $(STAMP)
