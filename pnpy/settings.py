@@ -15,16 +15,26 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TypedDict
 
 from pnpy.core.diagnostics import Location, PlanError
 from pnpy.core.located_yaml import load_located
 
 POLICIES = ("static", "ucbvi", "greedy", "random")
 """The choice policies, everywhere one is named (settings, command lines, the ROS node)."""
-KEYS = {"policy": str, "sigma": (int, float), "optimistic": bool, "paper": bool, "seed": int}
+KEYS: dict[str, type | tuple[type, ...]] = {
+    "policy": str, "sigma": (int, float), "optimistic": bool, "paper": bool, "seed": int,
+}
 
 DEFAULT_SIGMA = 20.0
 """UCBVI's bonus parameter: the paper's sigma = 20 (a fast decay, for a real deployment)."""
+
+
+class DeploymentOptions(TypedDict):
+    """What `LearnerConfig.deployment_options()` gives `Deployment(...)`."""
+
+    condition_features: bool
+    reward_all_steps: bool
 
 
 @dataclass(frozen=True)
@@ -73,7 +83,7 @@ class LearnerConfig:
     reward_all_steps: bool = False
     """Every step's engagement is a reward, as the paper (False: the plans' `learning: reward:`)."""
 
-    def deployment_options(self) -> dict[str, bool]:
+    def deployment_options(self) -> DeploymentOptions:
         """What `Deployment(...)` / `load_deployment(...)` take from this configuration."""
         return {"condition_features": self.condition_features, "reward_all_steps": self.reward_all_steps}
 

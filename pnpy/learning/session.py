@@ -23,7 +23,7 @@ from __future__ import annotations
 import random
 from collections.abc import Callable
 from dataclasses import dataclass, replace
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 from pnpy.core.choice_defaults import PlanDefaults, StaticChoice, choice_point_of, static_default
 from pnpy.core.executor import ActionEvent, Choice, Executor, PlanEnded, TransitionFired
@@ -41,6 +41,9 @@ from pnpy.learning.policies import (
 from pnpy.learning.sharing import EvidenceSharing
 from pnpy.learning.ucbvi import UCBVI
 from pnpy.settings import POLICIES, LearnerConfig
+
+if TYPE_CHECKING:
+    from pnpy.learning.store import EpisodeStore
 
 __all__ = [
     "POLICIES",
@@ -66,7 +69,7 @@ class EpisodeOwner(Protocol):
     @property
     def episode_id(self) -> int | None: ...
 
-    def before_end(self, hook: Callable[[], None]) -> None: ...
+    def before_end(self, hook: Callable[[], object]) -> None: ...
 
 
 class EngagementRecords(Protocol):
@@ -112,7 +115,7 @@ class LearningSession:
         policy: str | SessionPolicy = "static",
         seed: int = 0,
         reward: str = "bin",
-        store=None,
+        store: EpisodeStore | None = None,
         sigma: float | None = None,
         optimistic_init: bool | None = None,
         engagement: EngagementRecords | None = None,
@@ -214,9 +217,10 @@ class LearningSession:
         executor.observers.append(_SessionTracker(self))
         if owner is not None:
             episode_id = _episode_of(owner)
-        owns = episode_id is None and self.store is not None
-        if owns:
-            episode_id = self.store.begin_episode(executor.plan.name, self.policy_name, t)
+        store = self.store
+        owns = episode_id is None and store is not None
+        if episode_id is None and store is not None:
+            episode_id = store.begin_episode(executor.plan.name, self.policy_name, t)
         episode = self._episode = self.last_episode = _Episode(self, executor, episode_id, owns)
         episode.clock = clock or (lambda: t)
         if owner is not None:
@@ -289,9 +293,12 @@ class LearningSession:
             self.tell_agent(sibling_next)
             self.agent.observe(h, dep.encode(sibling), a, reward, dep.encode(sibling_next), terminal=terminal, weight=weight)
 
-    def warm_start_from_store(self, store=None) -> int:
-        """Initialise the agent's counts from every step in the store; returns the count."""
+    def warm_start_from_store(self, store: EpisodeStore | None = None) -> int:
+        """Initialise the agent's counts from every step in the store (default: the session's);
+        returns the count."""
         store = store or self.store
+        if store is None:
+            raise ValueError("no episode store to warm start from: give one")
         dep = self.deployment
         n = 0
         for tr in store.transitions():

@@ -455,7 +455,8 @@ class UCBVI:
             var_r = stage.pair_reward_sq.view() / counts - mean_r**2
         else:
             var_r = 0.0
-        return np.sqrt(2.0 * np.maximum(var_v + var_r, 0.0) / counts)
+        bernstein: np.ndarray = np.sqrt(2.0 * np.maximum(var_v + var_r, 0.0) / counts)
+        return bernstein
 
     def _untried_value(self, stage: _Counts, n_states_seen: int) -> np.ndarray:
         """Per state: the bound of its best allowed action not tried yet (at this stage, or at any

@@ -41,7 +41,7 @@ class EpisodeRecorder(SinkBase):
         self.episodes: list[int] = []
         self.open = False
         self._last_t = 0.0
-        self._before_end: list[Callable[[], None]] = []
+        self._before_end: list[Callable[[], object]] = []
 
     def on_event(self, ev: object) -> None:
         if isinstance(ev, RunStarted):
@@ -62,7 +62,7 @@ class EpisodeRecorder(SinkBase):
             if self.open:
                 self._end(ev.outcome or ev.result, ev.t)
 
-    def before_end(self, hook: Callable[[], None]) -> None:
+    def before_end(self, hook: Callable[[], object]) -> None:
         """Run `hook` once, just before the episode now open is closed (the learning session
         writes its last step there, whatever the order of the run's observers)."""
         self._before_end.append(hook)
