@@ -21,6 +21,18 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     e.add_argument("--out", required=True)
     e.set_defaults(func=cmd_export)
 
+    m = verbs.add_parser(
+        "migrate",
+        help="what an episode store's steps become under changed plans: kept, dropped, never tried",
+        description="Map every stored step onto the MDP of PLANS by meaning (feature places, conditions and "
+        "actions by name; docs/learning.md, 'When the plans change') and report what warm start would keep. "
+        "The store is only read.",
+    )
+    m.add_argument("store")
+    m.add_argument("--plans", nargs="+", required=True, metavar="PLAN", help="the plans of today")
+    m.add_argument("--json", action="store_true")
+    m.set_defaults(func=cmd_migrate)
+
     def usage(args: argparse.Namespace) -> int:
         p.print_help()
         return 2
@@ -99,4 +111,31 @@ def cmd_export(args: argparse.Namespace) -> int:
     with EpisodeStore(args.store, read_only=True) as store:
         for path in store.export_csv(args.out):
             print(f"wrote {path}")
+    return 0
+
+
+def cmd_migrate(args: argparse.Namespace) -> int:
+    from pnpy.learning.mdp import load_deployment
+    from pnpy.learning.migration import migration_summary
+    from pnpy.learning.store import EpisodeStore
+
+    dep = load_deployment(args.plans)
+    with EpisodeStore(args.store, read_only=True) as store:
+        summary = migration_summary(dep, store)
+    if args.json:
+        print(json.dumps(summary, indent=1, sort_keys=True))
+        return 0
+    rep = summary["steps"]
+    print(f"{args.store}: {rep['total']:,} steps")
+    print(f"  kept     {rep['kept']:,} (flags moved by meaning: {rep['remapped']:,})")
+    dropped = ", ".join(f"{why}: {n:,}" for why, n in sorted(rep["dropped"].items(), key=lambda kv: -kv[1]))
+    print(f"  dropped  {sum(rep['dropped'].values()):,}" + (f" ({dropped})" if dropped else ""))
+    pairs = summary["pairs"]
+    print(f"  pairs    {pairs['known']:,} of {pairs['admissible']:,} admissible (state, action) pairs have data")
+    for plan, features in summary["new_features"].items():
+        if features:
+            print(f"  {plan}: new since the store was written: {', '.join(features)}")
+    for plan, options in summary["never_tried"].items():
+        if options:
+            print(f"  {plan}: never tried, start unexplored: {', '.join(options)}")
     return 0

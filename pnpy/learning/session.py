@@ -29,6 +29,7 @@ from pnpy.core.choice_defaults import PlanDefaults, StaticChoice, choice_point_o
 from pnpy.core.executor import ActionEvent, Choice, Executor, PlanEnded, TransitionFired
 from pnpy.core.levels import LEVEL_BINS
 from pnpy.learning.mdp import NO_TERMINAL, Deployment, MdpState
+from pnpy.learning.migration import MigrationReport, StepMapping, record_layout
 from pnpy.learning.policies import (
     ExternalPolicy,
     GreedyPolicy,
@@ -151,6 +152,9 @@ class LearningSession:
             greedy_pessimism=cfg.greedy_pessimism,
             optimism=cfg.optimism,
         )
+        self.migration: MigrationReport | None = None
+        """What the last warm start kept of the store's steps, and why it dropped the others."""
+        self._layouts_noted: set[tuple[int, str]] = set()
         self.sharing = EvidenceSharing(deployment, cfg.share) if cfg.share else None
         """Who else a step teaches (`LearnerConfig.share`); None: each state learns alone."""
         self._episode: _Episode | None = None
@@ -293,25 +297,36 @@ class LearningSession:
             self.tell_agent(sibling_next)
             self.agent.observe(h, dep.encode(sibling), a, reward, dep.encode(sibling_next), terminal=terminal, weight=weight)
 
+    def note_layout(self, episode_id: int, plan: str) -> None:
+        """Record in the store what the flags of `plan`'s states mean from `episode_id` on (once
+        per store and plan in a session), so later plans can read the steps by meaning."""
+        store = self.store
+        if store is None or (id(store), plan) in self._layouts_noted:
+            return
+        record_layout(store, self.deployment, plan, episode_id)
+        self._layouts_noted.add((id(store), plan))
+
     def warm_start_from_store(self, store: EpisodeStore | None = None) -> int:
-        """Initialise the agent's counts from every step in the store (default: the session's);
-        returns the count."""
+        """Initialise the agent's counts from every step in the store (default: the session's),
+        each mapped onto this deployment's plans by meaning (`pnpy.learning.migration`: steps
+        the plans of today cannot take are dropped; `self.migration` says what was kept);
+        returns how many steps were used."""
         store = store or self.store
         if store is None:
             raise ValueError("no episode store to warm start from: give one")
         dep = self.deployment
+        mapping = StepMapping.for_store(dep, store)
         n = 0
-        for tr in store.transitions():
-            if tr.h >= dep.horizon:
+        for step in store.steps():
+            if step.h >= dep.horizon:
                 continue
-            try:
-                state, next_state = state_from_key(tr.state), state_from_key(tr.next_state)
-                dep.encode(state), dep.encode(next_state), dep.action_id[tr.action]
-            except (KeyError, ValueError):
-                continue  # a step of another deployment's vocabulary
-            self.observe(tr.h, state, tr.action, tr.reward, next_state)
+            mapped = mapping.map(step.episode_id, step.state, step.action, step.next_state)
+            if mapped is None:
+                continue  # a step the plans of today cannot take (pnpy.learning.migration)
+            self.observe(step.h, mapped[0], step.action, step.reward, mapped[1])
             n += 1
         self.agent.end_episode()
+        self.migration = mapping.report
         return n
 
 
@@ -421,6 +436,7 @@ class _Episode:
             session.observe(step.h, step.state, step.action, step.reward, step.next_state)
         episode_id = self.episode_id
         if session.store is not None and episode_id is not None:
+            session.note_layout(episode_id, self.plan)
             session.store.record_step(
                 episode_id, step.h, step.state.key(), step.action, step.next_state.key(), step.reward, step.policy, step.t
             )

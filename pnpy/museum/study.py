@@ -132,6 +132,8 @@ def run_study(cfg: StudyConfig, echo: Callable[[str], None] = print) -> StudyRes
                     f"learning: UCBVI ({which}) warm-started from {warm} static steps"
                     f" (sigma={learner.sigma}, H={deployment.horizon})"
                 )
+                if session.migration is not None and session.migration.changed:
+                    echo(f"learning: the plans changed since the store was written: {session.migration.describe()}")
             elif phase == "evaluation":
                 if counts["learning"] <= 0:  # evaluate what the static tours alone taught
                     session.warm_start_from_store(store)

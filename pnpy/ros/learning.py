@@ -66,6 +66,9 @@ class PolicyControl:
                 if store is not None:
                     n = self.session.warm_start_from_store(store)
                     log.info("learner rebuilt from %d recorded steps", n)
+                    migration = self.session.migration
+                    if migration is not None and migration.changed:
+                        log.warning("the plans changed since the store was written: %s", migration.describe())
 
     @property
     def name(self) -> str:

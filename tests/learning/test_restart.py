@@ -28,7 +28,7 @@ import pytest
 
 from pnpy.learning.mdp import load_deployment
 from pnpy.learning.session import LearningSession, state_from_key
-from pnpy.learning.store import EpisodeStore, Transition
+from pnpy.learning.store import EpisodeStore, Step, Transition
 from tests.helpers import ROOT
 
 MUSEUM = ROOT / "plans" / "museum" / "tour.yaml"
@@ -223,16 +223,22 @@ def reopened(crash: Crash) -> EpisodeStore:
 
 
 class FirstEpisodes:
-    """The transitions of some episodes of a store, in (episode, h) order (a store for warm starts)."""
+    """The steps of some episodes of a store, in (episode, h) order (a store for warm starts)."""
 
     def __init__(self, store: EpisodeStore, episode_ids: list[int]) -> None:
         self.store = store
         self.episode_ids = episode_ids
 
-    def transitions(self) -> Iterator[Transition]:
+    def steps(self) -> Iterator[Step]:
         for eid in self.episode_ids:
-            for st in self.store.steps(eid):
-                yield Transition(st.h, st.state, st.action, st.reward, st.next_state)
+            yield from self.store.steps(eid)
+
+    def transitions(self) -> Iterator[Transition]:
+        for st in self.steps():
+            yield Transition(st.h, st.state, st.action, st.reward, st.next_state)
+
+    def get_setting(self, key: str, default: object = None) -> object:
+        return self.store.get_setting(key, default)
 
 
 def rebuilt(deployment, crash: Crash, store: EpisodeStore, n: int, restore_allowed: bool = False) -> LearningSession:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -9,6 +10,7 @@ import pytest
 from pnpy.core.executable import scripted_factory
 from pnpy.core.executor import Executor
 from pnpy.learning.mdp import load_deployment
+from pnpy.learning.migration import LAYOUTS_SETTING
 from pnpy.learning.session import LearningSession, state_from_key
 from pnpy.learning.store import EpisodeStore
 from tests.helpers import ROOT
@@ -123,10 +125,11 @@ def test_store_records_steps_and_warm_start_rebuilds_the_model(deployment, tmp_p
     store.close()
 
 
-def test_warm_start_skips_steps_of_another_state_layout(deployment, tmp_path: Path) -> None:
-    """A store written by plans whose learner saw one bit more (the visitorAsked condition)
-    holds states this deployment cannot number: warm start skips them instead of failing or
-    mistaking them for its own; the same store warm-starts the plans that wrote it."""
+def test_warm_start_reads_another_state_layout_by_meaning_or_skips_it(deployment, tmp_path: Path) -> None:
+    """A store written by plans whose learner saw one bit more (the visitorAsked condition):
+    with the layout the store recorded, warm start reads each step without that bit; a store
+    that recorded none holds states this deployment cannot number, and warm start skips them
+    instead of mistaking them for its own; the store warm-starts the plans that wrote it."""
     for f in MUSEUM.parent.iterdir():
         if f.is_file():
             (tmp_path / f.name).write_bytes(f.read_bytes())
@@ -136,7 +139,14 @@ def test_warm_start_skips_steps_of_another_state_layout(deployment, tmp_path: Pa
     assert wider.n_flags == deployment.n_flags + 1
     store = EpisodeStore(tmp_path / "wide.db")
     run_episode(LearningSession(wider, policy="static", seed=1, store=store), "art")
-    assert LearningSession(wider, policy="ucbvi", seed=1).warm_start_from_store(store) > 0
+    steps = list(store.steps())
+    assert LearningSession(wider, policy="ucbvi", seed=1).warm_start_from_store(store) == len(steps) > 0
+    by_meaning = LearningSession(deployment, policy="ucbvi", seed=1)
+    assert by_meaning.warm_start_from_store(store) == len(steps)
+    first = state_from_key(steps[0].state)
+    narrowed = deployment.encode(replace(first, flags=first.flags[:-1]))
+    assert by_meaning.agent.count(narrowed, deployment.action_id[steps[0].action]) == 1.0
+    store.set_setting(LAYOUTS_SETTING, {})  # as a store written before layouts were recorded
     narrow = LearningSession(deployment, policy="ucbvi", seed=1)
     assert narrow.warm_start_from_store(store) == 0
     assert narrow.agent.n_visited_pairs == 0
