@@ -6,7 +6,7 @@
 # names, positions and texts are illustrative, not the museum's real catalogue.
 #
 # Read by pnpy.museum.exhibits.load_exhibits. Per tour: the introduction length
-# (describeTour) and its exhibits in the static tour order (id 1..n, the k of gotoExhibit_k),
+# (describeTour) and its exhibits in the static tour order (id: the k of gotoExhibit_k, distinct),
 # each with its position and the word counts of its description (describeExhibit) and of the
 # extra description (describeMoreExhibit). Speech lasts words / speech_rate seconds; a walk
 # lasts path_factor * straight-line distance / robot_speed seconds.

@@ -70,7 +70,11 @@ class Exhibit:
 
 @dataclass(frozen=True)
 class Tour:
-    """A guided tour: its introduction and its exhibits in the static order (ids 1..n)."""
+    """A guided tour: its introduction and its exhibits in the static order.
+
+    Ids are usually 1..n in that order; they need not be: an exhibit keeps its id when another
+    goes on loan, and a new one takes a new id, so a store's steps keep their meaning
+    (docs/learning.md, "When the plans change")."""
 
     name: str
     title: str
@@ -82,11 +86,17 @@ class Tour:
     def n_exhibits(self) -> int:
         return len(self.exhibits)
 
+    @property
+    def ids(self) -> tuple[int, ...]:
+        """The exhibits' ids in the static order."""
+        return tuple(e.id for e in self.exhibits)
+
     def exhibit(self, k: int) -> Exhibit:
-        """Exhibit number k (1-based, the k of gotoExhibit_k)."""
-        if not 1 <= k <= len(self.exhibits):
-            raise KeyError(f"tour {self.name!r} has exhibits 1..{len(self.exhibits)}, not {k}")
-        return self.exhibits[k - 1]
+        """The exhibit with id k (the k of gotoExhibit_k)."""
+        for e in self.exhibits:
+            if e.id == k:
+                return e
+        raise KeyError(f"tour {self.name!r} has exhibits {', '.join(map(str, self.ids))}, not {k}")
 
 
 @dataclass(frozen=True)
@@ -246,12 +256,11 @@ def _parse_tour(name: str, node: Node, default_start: tuple[float, float]) -> To
     if items is None or not isinstance(items.value, list) or not items.value:
         raise ExhibitError(f"tour {name!r} needs a non-empty list of exhibits", items.loc if items else node.loc)
     exhibits = tuple(_parse_exhibit(name, item) for item in items.value)
-    for k, e in enumerate(exhibits, start=1):
-        if e.id != k:
-            raise ExhibitError(
-                f"tour {name!r}: exhibits must be numbered 1..{len(exhibits)} in order, found id {e.id} at place {k}",
-                items.value[k - 1].loc,
-            )
+    seen: set[int] = set()
+    for e, item in zip(exhibits, items.value):
+        if e.id in seen:
+            raise ExhibitError(f"tour {name!r}: two exhibits with id {e.id} (an id is the k of gotoExhibit_k)", item.loc)
+        seen.add(e.id)
     title = fields.get("title")
     return Tour(
         name=name,

@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 from typing import Protocol, runtime_checkable
 
 from pnpy.core.levels import LEVELS, level_of  # re-exported: the visitor model's levels
-from pnpy.museum.exhibits import ACTION_KINDS, ExhibitMap, action_kind, load_exhibits
+from pnpy.museum.exhibits import ACTION_KINDS, ExhibitMap, Tour, action_kind, load_exhibits
 
 __all__ = [
     "ACTION_KINDS",
@@ -337,11 +337,17 @@ class DefaultVisitorModel:
 _APPEAL_CACHE: dict[str | None, dict[str, tuple[float, ...]]] = {}
 
 
+def _appeal_by_id(tour: Tour) -> tuple[float, ...]:
+    """Appeal indexed by id - 1, up to the largest id (an id the tour lacks: 0.5)."""
+    by_id = {e.id: e.appeal for e in tour.exhibits}
+    return tuple(by_id.get(k, 0.5) for k in range(1, max(by_id) + 1))
+
+
 def _map_appeal(path: str | None) -> dict[str, tuple[float, ...]]:
     """Appeal per tour from an exhibit map (cached per path)."""
     if path not in _APPEAL_CACHE:
         m: ExhibitMap = load_exhibits(path)
-        _APPEAL_CACHE[path] = {name: tuple(e.appeal for e in t.exhibits) for name, t in m.tours.items()}
+        _APPEAL_CACHE[path] = {name: _appeal_by_id(t) for name, t in m.tours.items()}
     return _APPEAL_CACHE[path]
 
 

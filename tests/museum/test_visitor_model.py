@@ -107,9 +107,11 @@ def test_bad_exhibit_map_error_names_file_and_line(tmp_path):
     path.write_text(
         "tours:\n  art:\n    intro_words: 10\n    exhibits:\n"
         "      - {id: 2, name: a, position: [0, 0], words: 1, more_words: 1}\n"
+        "      - {id: 2, name: b, position: [1, 0], words: 1, more_words: 1}\n"
     )
-    with pytest.raises(ExhibitError, match="numbered 1..1"):
+    with pytest.raises(ExhibitError, match="two exhibits with id 2") as err:
         load_exhibits(path)
+    assert f"{path}:6:" in str(err.value)
     with pytest.raises(ExhibitError, match="cannot read"):
         load_exhibits(tmp_path / "missing.yaml")
 
