@@ -18,9 +18,11 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
 import sys
 import tempfile
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -87,6 +89,7 @@ def main() -> int:
     ap.add_argument("--seeds", type=int, nargs="+", help="seeds (default 0 1 2, or 0 with --quick)")
     ap.add_argument("--figure", help="write the learning curves here (PNG)")
     ap.add_argument("--json", help="write every number here")
+    ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="studies run at once (default: the CPUs)")
     args = ap.parse_args()
     from pnpy.museum.reference import reference_for
 
@@ -95,10 +98,16 @@ def main() -> int:
     sizes = (600, 600, 200) if args.quick else (2300, 1250, 400)
     out: dict[str, dict] = {}
     print(f"{'model':<9}{'learner':<7}{'phase':<12}{'exhibits':>10}{'vs static':>16}{'completed':>11}{'vs static':>16}")
+    jobs = [(name, learner, s) for name in models for learner in ("pnpy", "paper") for s in seeds]
+    with ProcessPoolExecutor(args.jobs) as pool:
+        futures = {
+            job: pool.submit(study, MODELS[job[0]][0], MODELS[job[0]][1], job[2], job[1] == "paper", sizes) for job in jobs
+        }
+        done = {job: f.result() for job, f in futures.items()}
     for name in models:
         spec, exhibits = MODELS[name]
         ref = reference_for(spec, exhibits)
-        runs = {learner: [study(spec, exhibits, s, learner == "paper", sizes) for s in seeds] for learner in ("pnpy", "paper")}
+        runs = {learner: [done[(name, learner, s)] for s in seeds] for learner in ("pnpy", "paper")}
         out[name] = {"reference": {"exhibits": ref.pooled.exhibits_mean, "completion": ref.pooled.completion_rate}, "runs": {}}
         for learner, rs in runs.items():
             out[name]["runs"][learner] = [{"phases": r.phases, "curve": r.curve} for r in rs]

@@ -75,6 +75,8 @@ class LearnerConfig:
     share: float = 0.0
     """Weight in [0, 1] at which a step also counts for its siblings, the states that differ only in
     which feature places are marked (pnpy.learning.sharing; 0: each state learns alone)."""
+    share_cap: float = float("inf")
+    """The most shared evidence one pair takes, in steps (a prior of bounded strength)."""
     net_bounds: bool = True
     """Optimism bounded by the nets: an option is worth at most the rewarded steps the plan
     still allows after it (the paper: H - h for every option)."""
@@ -92,6 +94,7 @@ PAPER_LEARNER = LearnerConfig(
     optimistic=False,
     optimism="path",
     greedy_pessimism=0.0,
+    share=0.0,
     stage_counts=True,
     cap_q=False,
     bonus="hoeffding",
@@ -99,8 +102,9 @@ PAPER_LEARNER = LearnerConfig(
     condition_features=False,
     reward_all_steps=True,
 )
-"""The paper's learner: untried pairs at Q = 0, stage-dependent counts, V capped only, the state
-<v, n, a_p, e, t> without conditions, and every step's engagement as the reward."""
+"""The paper's learner: untried pairs at Q = 0, stage-dependent counts, V capped only, each state
+learning alone, the state <v, n, a_p, e, t> without conditions, and every step's engagement as
+the reward."""
 
 
 @dataclass

@@ -151,6 +151,7 @@ class LearningSession:
             untried=cfg.untried,
             greedy_pessimism=cfg.greedy_pessimism,
             optimism=cfg.optimism,
+            shared_cap=cfg.share_cap,
         )
         self.migration: MigrationReport | None = None
         """What the last warm start kept of the store's steps, and why it dropped the others."""

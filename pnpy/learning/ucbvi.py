@@ -77,6 +77,7 @@ class _Counts:
         "pair_count",
         "pair_reward",
         "pair_reward_sq",
+        "pair_shared",
         "entry_index",
         "entry_pair",
         "entry_next",
@@ -90,6 +91,7 @@ class _Counts:
         self.pair_count = _GrowArray(np.float64)  # N_h(s, a, .)
         self.pair_reward = _GrowArray(np.float64)  # sum of observed rewards, or the known reward
         self.pair_reward_sq = _GrowArray(np.float64)  # sum of squared observed rewards (Bernstein bonus)
+        self.pair_shared = _GrowArray(np.float64)  # how much of pair_count is shared evidence (weight < 1)
         self.entry_index: dict[int, int] = {}  # pair id * n_states + s' -> entry id
         self.entry_pair = _GrowArray(np.int64)
         self.entry_next = _GrowArray(np.int64)  # compact state index of s'
@@ -124,6 +126,7 @@ class UCBVI:
         untried: str = "propagate",
         greedy_pessimism: float = 0.0,
         optimism: str = "path",
+        shared_cap: float = math.inf,
     ) -> None:
         self.n_states = _positive_int(n_states, "n_states")
         self.n_actions = _positive_int(n_actions, "n_actions")
@@ -145,6 +148,11 @@ class UCBVI:
         if optimism not in OPTIMISM:
             raise ValueError(f"optimism must be one of {', '.join(OPTIMISM)}, got {optimism!r}")
         self.optimism = optimism
+        if not (isinstance(shared_cap, (int, float)) and shared_cap > 0):
+            raise ValueError(f"shared_cap must be a number > 0, got {shared_cap!r}")
+        self.shared_cap = float(shared_cap)
+        """The most shared evidence (observations of weight < 1) one pair takes in all: a prior of
+        bounded strength, so a pair's own steps soon outweigh what its neighbours saw."""
         if isinstance(reward, str):
             if reward != "observed":
                 raise ValueError(f"reward must be 'observed' or a callable (h, s, a) -> [0, 1], got {reward!r}")
@@ -283,6 +291,11 @@ class UCBVI:
         stage = self._stages[h]
         key = s * self.n_actions + a
         lp = stage.pair_index.get(key)
+        if weight < 1.0:  # shared evidence: at most `shared_cap` of it per pair
+            taken = stage.pair_shared.data[lp] if lp is not None else 0.0
+            weight = min(weight, self.shared_cap - taken)
+            if weight <= 0.0:
+                return
         if lp is None:
             lp = len(stage.pair_index)
             stage.pair_index[key] = lp
@@ -291,7 +304,10 @@ class UCBVI:
             stage.pair_count.append(0.0)
             stage.pair_reward.append(0.0 if self._reward_fn is None else self._known_reward(h, s, a))
             stage.pair_reward_sq.append(0.0)
+            stage.pair_shared.append(0.0)
         stage.pair_count.data[lp] += weight
+        if weight < 1.0:
+            stage.pair_shared.data[lp] += weight
         if self._reward_fn is None:
             stage.pair_reward.data[lp] += weight * r
             stage.pair_reward_sq.data[lp] += weight * r * r

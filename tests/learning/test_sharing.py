@@ -76,3 +76,24 @@ def test_session_counts_siblings_at_the_weight(deployment) -> None:
     alone = LearningSession(deployment, policy="ucbvi")
     alone.observe(2, s, "gotoExhibit_4", 0.0, s2)
     assert alone.agent.count(deployment.encode(sibling), a) == 0.0
+
+
+def test_shared_evidence_is_a_prior_of_bounded_strength() -> None:
+    from pnpy.learning.ucbvi import UCBVI
+
+    agent = UCBVI(4, 2, 3, shared_cap=0.5)
+    for _ in range(4):
+        agent.observe(0, 1, 0, 1.0, 2, weight=0.2)
+    assert agent.count(1, 0) == pytest.approx(0.5)  # 0.2 + 0.2 + the 0.1 left
+    agent.observe(0, 1, 0, 0.0, 3)
+    agent.observe(0, 1, 0, 0.0, 3, weight=0.2)  # the cap is spent: ignored
+    assert agent.count(1, 0) == pytest.approx(1.5) and agent.n_observations == 1
+    agent.end_episode()
+    greedy = UCBVI(4, 2, 3)
+    greedy.observe(0, 1, 0, 1.0, 2, weight=0.2)
+    greedy.observe(0, 1, 0, 1.0, 2, weight=0.2)
+    assert greedy.count(1, 0) == pytest.approx(0.4)  # no cap by default
+    with pytest.raises(ValueError, match="weight"):
+        greedy.observe(0, 1, 0, 1.0, 2, weight=1.5)
+    with pytest.raises(ValueError, match="shared_cap"):
+        UCBVI(4, 2, 3, shared_cap=0)
