@@ -72,11 +72,14 @@ class LearnerConfig:
     """Where the bonus counts: "step" (the pair taken now only, what follows valued by the greedy
     lower confidence bound: a visitor is not walked into every little-known part of the tour) or
     "path" (UCBVI as Azar et al. and the paper: the bonuses of the whole path add up)."""
-    share: float = 0.0
+    share: float = 0.2
     """Weight in [0, 1] at which a step also counts for its siblings, the states that differ only in
-    which feature places are marked (pnpy.learning.sharing; 0: each state learns alone)."""
-    share_cap: float = float("inf")
-    """The most shared evidence one pair takes, in steps (a prior of bounded strength)."""
+    which feature places are marked, as many of them (pnpy.learning.sharing; 0: each state learns
+    alone; docs/museum.md, "Evidence sharing")."""
+    share_cap: float = 10.0
+    """The most shared evidence one pair takes, in steps: a prior of bounded strength, so a pair's
+    own steps soon outweigh what its siblings saw (inf: no bound, measured worse on the other
+    gallery)."""
     net_bounds: bool = True
     """Optimism bounded by the nets: an option is worth at most the rewarded steps the plan
     still allows after it (the paper: H - h for every option)."""

@@ -73,7 +73,7 @@ def test_session_counts_siblings_at_the_weight(deployment) -> None:
     assert agent.count(deployment.encode(sibling), a) == pytest.approx(0.25)
     # A state with another number of exhibits shown learns nothing from it.
     assert agent.count(deployment.encode(_state(deployment, "art", {3}, "describeExhibit")), a) == 0.0
-    alone = LearningSession(deployment, policy="ucbvi")
+    alone = LearningSession(deployment, policy="ucbvi", learner=LearnerConfig(share=0.0))
     alone.observe(2, s, "gotoExhibit_4", 0.0, s2)
     assert alone.agent.count(deployment.encode(sibling), a) == 0.0
 
