@@ -6,7 +6,8 @@ each pair of exhibits shown before, and every one of them must be tried before i
 1,250 tours cannot do that for hundreds of states (docs/learning.md, "Evidence sharing").
 
 Siblings of a step (s, a, r, s') are the decision states s2 that differ from s only in which
-feature places are marked, with as many of them marked (the same stage of the tour), where the
+feature places are marked (the same plan, previous action, level, condition and `last:` bits),
+with as many of them marked (the same stage of the tour), where the
 nets admit a too. Each gets the step (s2, a, r, s2') at a fractional weight w, where s2' is s2
 changed as s changed into s' (the same feature places set and cleared, the same previous action,
 level and terminal outcome). With w small, a sibling's own steps soon outweigh what it borrowed,
