@@ -130,7 +130,9 @@ def run_study(cfg: StudyConfig, echo: Callable[[str], None] = print) -> StudyRes
                 which = "the paper's learner" if cfg.paper else "pnpy's learner"
                 echo(
                     f"learning: UCBVI ({which}) warm-started from {warm} static steps"
-                    f" (sigma={learner.sigma}, H={deployment.horizon})"
+                    f" (sigma={learner.sigma}, H={deployment.horizon}"
+                    + (f", sharing {learner.share:g} up to {learner.share_cap:g} steps a pair" if learner.share else "")
+                    + ")"
                 )
                 if session.migration is not None and session.migration.changed:
                     echo(f"learning: the plans changed since the store was written: {session.migration.describe()}")
