@@ -144,12 +144,8 @@ class StepMapping:
             return "action gone", None
         if next_state.terminal not in dep.terminals:
             return "outcome gone", None
-        old = self._layout_of(state.plan, episode_id)
         current = self._current[state.plan]
-        if old is None:
-            if len(state.flags) != dep.n_flags or len(next_state.flags) != dep.n_flags:
-                return "unknown layout", None
-            old = current
+        old = self._layout_of(state.plan, episode_id) or current  # none recorded: today's
         if len(state.flags) != len(old) or len(next_state.flags) != len(old):
             return "unknown layout", None
         sources, lost = self._move(state.plan, old)

@@ -224,7 +224,7 @@ class LearningSession:
             episode_id = _episode_of(owner)
         store = self.store
         owns = episode_id is None and store is not None
-        if episode_id is None and store is not None:
+        if owns and store is not None:
             episode_id = store.begin_episode(executor.plan.name, self.policy_name, t)
         episode = self._episode = self.last_episode = _Episode(self, executor, episode_id, owns)
         episode.clock = clock or (lambda: t)
