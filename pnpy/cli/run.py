@@ -168,7 +168,7 @@ def _learning_session(args: argparse.Namespace, plan: Any, store: Any, sinks: li
     )
     if store is not None:
         session.warm_start_from_store(store)
-        if session.migration is not None and session.migration.dropped:
+        if session.migration is not None and session.migration.changed:
             print(f"pnpy run: the plans changed since the store was written: {session.migration.describe()}", file=sys.stderr)
     recorder = next((s for s in sinks if isinstance(s, EpisodeRecorder)), None)
     monitor = next((s for s in sinks if isinstance(s, EngagementMonitor)), None)
