@@ -13,6 +13,7 @@ Command-line options override it. Plans are never edited to change how choices a
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TypedDict
@@ -80,6 +81,10 @@ class LearnerConfig:
     """The most shared evidence one pair takes, in steps: a prior of bounded strength, so a pair's
     own steps soon outweigh what its siblings saw (inf: no bound, measured worse on the other
     gallery)."""
+    warm_cap: float = math.inf
+    """The most steps one pair takes from the store when a session warm-starts: a pair the earlier
+    policy chose often counts as this many (inf: every stored step at full weight). The static
+    tour's choices can be confounded with what the visitor did, docs/museum.md."""
     net_bounds: bool = True
     """Optimism bounded by the nets: an option is worth at most the rewarded steps the plan
     still allows after it (the paper: H - h for every option)."""

@@ -21,6 +21,7 @@ policy chose it.
 from __future__ import annotations
 
 import random
+from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Any, Protocol
@@ -156,6 +157,7 @@ class LearningSession:
         self.migration: MigrationReport | None = None
         """What the last warm start kept of the store's steps, and why it dropped the others."""
         self._layouts_noted: set[tuple[int, str]] = set()
+        self.warm_cap = cfg.warm_cap
         self.sharing = EvidenceSharing(deployment, cfg.share) if cfg.share else None
         """Who else a step teaches (`LearnerConfig.share`); None: each state learns alone."""
         self._episode: _Episode | None = None
@@ -280,8 +282,11 @@ class LearningSession:
         bounds = dep.return_bounds(state) if self.learner.net_bounds else None
         self.agent.set_allowed(dep.encode(state), allowed, bounds)
 
-    def observe(self, h: int, state: MdpState, action: str, reward: float, next_state: MdpState) -> None:
-        """Give the agent one step (and, with `LearnerConfig.share`, its siblings at that weight).
+    def observe(
+        self, h: int, state: MdpState, action: str, reward: float, next_state: MdpState, weight: float = 1.0
+    ) -> None:
+        """Give the agent one step counted at `weight` (and, with `LearnerConfig.share`, its
+        siblings at that weight times the share).
 
         ValueError or KeyError for a state or action outside this deployment."""
         dep = self.deployment
@@ -289,10 +294,10 @@ class LearningSession:
         s, a, s2 = dep.encode(state), dep.action_id[action], dep.encode(next_state)
         self.tell_agent(state)
         self.tell_agent(next_state)
-        self.agent.observe(h, s, a, reward, s2, terminal=terminal)
+        self.agent.observe(h, s, a, reward, s2, terminal=terminal, weight=weight, shared=False)
         if self.sharing is None:
             return
-        weight = self.sharing.weight
+        weight *= self.sharing.weight
         for sibling, sibling_next in self.sharing.siblings(state, action, next_state):
             self.tell_agent(sibling)
             self.tell_agent(sibling_next)
@@ -311,21 +316,27 @@ class LearningSession:
         """Initialise the agent's counts from every step in the store (default: the session's),
         each mapped onto this deployment's plans by meaning (`pnpy.learning.migration`: steps
         the plans of today cannot take are dropped; `self.migration` says what was kept);
-        returns how many steps were used."""
+        returns how many steps were used. With `LearnerConfig.warm_cap`, a pair the store holds
+        more steps of counts as that many: each of its steps at weight cap / steps."""
         store = store or self.store
         if store is None:
             raise ValueError("no episode store to warm start from: give one")
         dep = self.deployment
         mapping = StepMapping.for_store(dep, store)
-        n = 0
+        steps: list[tuple[int, MdpState, str, float, MdpState]] = []
         for step in store.steps():
             if step.h >= dep.horizon:
                 continue
             mapped = mapping.map(step.episode_id, step.state, step.action, step.next_state)
             if mapped is None:
                 continue  # a step the plans of today cannot take (pnpy.learning.migration)
-            self.observe(step.h, mapped[0], step.action, step.reward, mapped[1])
-            n += 1
+            steps.append((step.h, mapped[0], step.action, step.reward, mapped[1]))
+        by_stage = self.agent.stage_counts
+        per_pair = Counter((h if by_stage else 0, state, action) for h, state, action, _, _ in steps)
+        for h, state, action, reward, next_state in steps:
+            weight = min(1.0, self.warm_cap / per_pair[h if by_stage else 0, state, action])
+            self.observe(h, state, action, reward, next_state, weight=weight)
+        n = len(steps)
         self.agent.end_episode()
         self.migration = mapping.report
         return n

@@ -269,7 +269,15 @@ class UCBVI:
     # ---- learning ---------------------------------------------------------------------------------
 
     def observe(
-        self, h: int, s: int, a: int, r: float, s_next: int, terminal: bool = False, weight: float = 1.0
+        self,
+        h: int,
+        s: int,
+        a: int,
+        r: float,
+        s_next: int,
+        terminal: bool = False,
+        weight: float = 1.0,
+        shared: bool | None = None,
     ) -> None:
         """Add one step to the counts: at stage h, action a in s gave reward r and led to s_next.
 
@@ -277,9 +285,10 @@ class UCBVI:
         U(bin) of the engagement level of the state reached). ``terminal=True`` marks ``s_next`` as
         a state where episodes end: its value is 0 at every stage (matters with ``optimistic_init``,
         where a never-acted state would otherwise be worth H-h). ``weight`` in (0, 1] counts the
-        step as that fraction of one (evidence shared from a similar state, pnpy.learning.sharing);
-        ``n_observations`` counts the steps observed at full weight. The policy changes only at
-        ``end_episode``.
+        step as that fraction of one; ``shared`` says whether it is evidence shared from a similar
+        state (pnpy.learning.sharing, bounded by ``shared_cap``; default: when weight < 1) or a
+        step of this pair's own counted at less than one (a down-weighted warm start).
+        ``n_observations`` counts the pair's own steps. The policy changes only at ``end_episode``.
         """
         h = self._check_h(h)
         s = self._check_state(s, "s")
@@ -288,10 +297,12 @@ class UCBVI:
         r = _check_reward(r)
         if not (isinstance(weight, (int, float)) and 0.0 < weight <= 1.0):
             raise ValueError(f"weight must be in (0, 1], got {weight!r}")
+        if shared is None:
+            shared = weight < 1.0
         stage = self._stages[h]
         key = s * self.n_actions + a
         lp = stage.pair_index.get(key)
-        if weight < 1.0:  # shared evidence: at most `shared_cap` of it per pair
+        if shared:  # shared evidence: at most `shared_cap` of it per pair
             taken = stage.pair_shared.data[lp] if lp is not None else 0.0
             weight = min(weight, self.shared_cap - taken)
             if weight <= 0.0:
@@ -306,7 +317,7 @@ class UCBVI:
             stage.pair_reward_sq.append(0.0)
             stage.pair_shared.append(0.0)
         stage.pair_count.data[lp] += weight
-        if weight < 1.0:
+        if shared:
             stage.pair_shared.data[lp] += weight
         if self._reward_fn is None:
             stage.pair_reward.data[lp] += weight * r
@@ -326,7 +337,7 @@ class UCBVI:
                 self._terminal.data[idx] = True
                 self._dirty_from = self.horizon - 1
         self._visited.add(key)
-        if weight == 1.0:
+        if not shared:
             self.n_observations += 1
         # Shared counts: a new observation changes every stage's Q.
         self._dirty_from = max(self._dirty_from, h if self.stage_counts else self.horizon - 1)
