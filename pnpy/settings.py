@@ -81,6 +81,11 @@ class LearnerConfig:
     """The most shared evidence one pair takes, in steps: a prior of bounded strength, so a pair's
     own steps soon outweigh what its siblings saw (inf: no bound, measured worse on the other
     gallery)."""
+    memory: float = math.inf
+    """Half-life of the learner's counts in tours (discounted counts, `UCBVI(memory=)`): what was
+    seen long ago weighs less, so the bonus re-opens choices not tried lately and the learner
+    follows visitors whose tastes change (inf: the stationary UCBVI; docs/learning.md, "Visitors
+    who change")."""
     warm_cap: float = math.inf
     """The most steps one pair takes from the store when a session warm-starts: a pair the earlier
     policy chose often counts as this many (inf: every stored step at full weight). The static

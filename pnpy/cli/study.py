@@ -24,6 +24,12 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p.add_argument(
         "--verification", type=int, default=d.verification, help=f"static tours after learning (default {d.verification})"
     )
+    p.add_argument("--schedule", metavar="FILE",
+                   help="the phases in order, each with its length and visitors (YAML, docs/museum.md): "
+                   "replaces --static, --learning, --evaluation and --verification")
+    p.add_argument("--memory", type=float, default=d.memory, metavar="TOURS",
+                   help="the learner's counts halve every TOURS tours, to follow visitors who change "
+                   "(default: never; docs/learning.md)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--visitor-model", default=d.visitor_model, metavar="MODULE:CLASS")
     p.add_argument(
@@ -59,6 +65,14 @@ def cmd_study(args: argparse.Namespace) -> int:
     for name in ("static", "learning", "evaluation", "verification"):
         if getattr(args, name) < 0:
             raise UsageError(f"--{name} must not be negative")
+    if not args.memory > 0:
+        raise UsageError("--memory must be a number of tours > 0")
+    schedule = None
+    if args.schedule:
+        from pnpy.museum.schedule import check_models, load_schedule
+
+        schedule = load_schedule(args.schedule)
+        check_models(schedule, args.exhibits)
     cfg = StudyConfig(
         out=Path(args.out),
         static=args.static,
@@ -76,6 +90,8 @@ def cmd_study(args: argparse.Namespace) -> int:
         figures=not args.no_figures,
         reference=not args.no_reference,
         progress=not args.quiet,
+        schedule=schedule,
+        memory=args.memory,
     )
     result = run_study(cfg)
     print(result.table)

@@ -153,6 +153,7 @@ class LearningSession:
             greedy_pessimism=cfg.greedy_pessimism,
             optimism=cfg.optimism,
             shared_cap=cfg.share_cap,
+            memory=cfg.memory,
         )
         self.migration: MigrationReport | None = None
         """What the last warm start kept of the store's steps, and why it dropped the others."""

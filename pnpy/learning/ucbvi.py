@@ -127,6 +127,7 @@ class UCBVI:
         greedy_pessimism: float = 0.0,
         optimism: str = "path",
         shared_cap: float = math.inf,
+        memory: float = math.inf,
     ) -> None:
         self.n_states = _positive_int(n_states, "n_states")
         self.n_actions = _positive_int(n_actions, "n_actions")
@@ -153,6 +154,15 @@ class UCBVI:
         self.shared_cap = float(shared_cap)
         """The most shared evidence (observations of weight < 1) one pair takes in all: a prior of
         bounded strength, so a pair's own steps soon outweigh what its neighbours saw."""
+        if not (isinstance(memory, (int, float)) and memory > 0):
+            raise ValueError(f"memory must be a number of episodes > 0 (inf: never forget), got {memory!r}")
+        self.memory = float(memory)
+        """Half-life of the counts in episodes (discounted counts): each ``end_episode`` after new
+        steps multiplies every count and reward sum by 0.5 ** (1 / memory), so the estimates keep
+        their means while their confidence fades and the bonus re-opens what was not seen lately.
+        inf: never forget (the stationary UCBVI)."""
+        self._forget_factor = 0.5 ** (1.0 / self.memory) if math.isfinite(self.memory) else 1.0
+        self._forgotten_at = 0  # n_observations at the last forgetting
         if isinstance(reward, str):
             if reward != "observed":
                 raise ValueError(f"reward must be 'observed' or a callable (h, s, a) -> [0, 1], got {reward!r}")
@@ -344,8 +354,27 @@ class UCBVI:
         self._version += 1
 
     def end_episode(self) -> None:
-        """Policy optimisation of Algorithm 1: backward induction over the visited pairs."""
+        """Policy optimisation of Algorithm 1: backward induction over the visited pairs (with a
+        finite ``memory``, after the counts forgot one episode's share)."""
+        if self._forget_factor < 1.0 and self.n_observations > self._forgotten_at:
+            self._forget()
         self._optimise()
+
+    def _forget(self) -> None:
+        """Discount every count and observed reward sum by the forgetting factor (``memory``)."""
+        f = self._forget_factor
+        seen: set[int] = set()
+        for stage in self._stages:
+            if id(stage) in seen:
+                continue
+            seen.add(id(stage))
+            for arr in (stage.pair_count, stage.pair_shared, stage.entry_count, stage.pair_reward_sq):
+                arr.view()[:] *= f
+            if self._reward_fn is None:  # a known reward is not a sum
+                stage.pair_reward.view()[:] *= f
+        self._forgotten_at = self.n_observations
+        self._dirty_from = self.horizon - 1
+        self._version += 1
 
     def warm_start(self, transitions: Iterable[Transition]) -> None:
         """Observe earlier episodes' steps (h, s, a, r, s_next[, terminal]), then optimise once."""

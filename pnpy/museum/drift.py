@@ -19,10 +19,20 @@ from __future__ import annotations
 
 import random
 from dataclasses import dataclass, field
+from typing import Protocol, runtime_checkable
 
 from pnpy.museum.visitor import ActionContext, DefaultVisitor, DefaultVisitorModel, VisitorResponse
 
 WEEK = 7 * 86400.0
+
+
+@runtime_checkable
+class ChangingVisitorModel(Protocol):
+    """A visitor model that changes with the date and says when: the study marks those weeks."""
+
+    def marks(self) -> list[tuple[float, str]]:
+        """(week, what happens) for each change, e.g. (19.0, "the liked exhibits change")."""
+        ...
 
 
 def reversed_appeal(appeal: tuple[float, ...]) -> tuple[float, ...]:
@@ -78,6 +88,9 @@ class StepChangeVisitorModel(_CalendarModel):
     def share_of_change(self, t: float) -> float:
         return 1.0 if t >= self.change_week * WEEK else 0.0
 
+    def marks(self) -> list[tuple[float, str]]:
+        return [(self.change_week, "the liked exhibits change")]
+
 
 @dataclass
 class SlowDriftVisitorModel(_CalendarModel):
@@ -92,3 +105,15 @@ class SlowDriftVisitorModel(_CalendarModel):
         if self.drift_weeks <= 0:
             return 1.0 if t >= self.start_week * WEEK else 0.0
         return min(1.0, max(0.0, (t / WEEK - self.start_week) / self.drift_weeks))
+
+    def marks(self) -> list[tuple[float, str]]:
+        return [(self.start_week, "drift begins"), (self.start_week + self.drift_weeks, "drift ends")]
+
+
+@dataclass
+class ChangedVisitorModel(_CalendarModel):
+    """The visitors after the change, at every date: each tour's appeals reversed. What both models
+    above become, so its best fixed policy is the target a learner recovers to."""
+
+    def share_of_change(self, t: float) -> float:
+        return 1.0

@@ -16,6 +16,7 @@ admissible state-action space was explored.
 from __future__ import annotations
 
 import json
+import math
 import random
 import sys
 import time
@@ -24,15 +25,16 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from pnpy.museum.schedule import SchedulePhase, default_schedule
 from pnpy.settings import DEFAULT_SIGMA, PAPER_LEARNER, LearnerConfig
 
 if TYPE_CHECKING:  # imported where used, so that importing the study stays light
+    from pnpy.learning.session import LearningSession
     from pnpy.learning.store import EpisodeStore
 
 TOURS_PER_WEEK = 2300 / (103 / 7)
 """The museum's rate in the static deployment: 2,300 tours in 103 days."""
 
-PHASES = ("static", "learning", "evaluation", "verification")
 TOURS = ("death", "tools", "religion", "art")
 
 
@@ -58,6 +60,17 @@ class StudyConfig:
     progress: bool = True
     reference: bool = True
     """Also search (or read from the cache) the best fixed policy for the visitor model and map."""
+    schedule: list[SchedulePhase] | None = None
+    """The phases in order (pnpy.museum.schedule); None: static, learning, evaluation and
+    verification with the lengths above."""
+    memory: float = math.inf
+    """The learner's counts halve every this many tours (`LearnerConfig.memory`; inf: never)."""
+
+    def phases(self) -> list[SchedulePhase]:
+        """The schedule this study runs."""
+        if self.schedule is not None:
+            return list(self.schedule)
+        return default_schedule(self.static, self.learning, self.evaluation, self.verification)
 
 
 def learner_of(cfg: StudyConfig) -> LearnerConfig:
@@ -65,8 +78,8 @@ def learner_of(cfg: StudyConfig) -> LearnerConfig:
     from dataclasses import replace
 
     if cfg.paper:
-        return replace(PAPER_LEARNER, sigma=cfg.sigma)
-    return replace(LearnerConfig(), sigma=cfg.sigma, optimistic=cfg.optimistic)
+        return replace(PAPER_LEARNER, sigma=cfg.sigma, memory=cfg.memory)
+    return replace(LearnerConfig(), sigma=cfg.sigma, optimistic=cfg.optimistic, memory=cfg.memory)
 
 
 def default_plan() -> Path:
@@ -83,10 +96,11 @@ class StudyResult:
 
 
 def run_study(cfg: StudyConfig, echo: Callable[[str], None] = print) -> StudyResult:
-    """Run the three phases and write the store, summary.json and the figures into cfg.out."""
+    """Run the schedule's phases and write the store, summary.json and the figures into cfg.out."""
     from pnpy.learning.mdp import load_deployment
     from pnpy.learning.session import LearningSession
     from pnpy.learning.store import EpisodeStore
+    from pnpy.museum.drift import ChangingVisitorModel
     from pnpy.museum.exhibits import load_exhibits
     from pnpy.museum.sim import TourSimulator
     from pnpy.museum.visitor import visitor_model_for_map
@@ -111,47 +125,46 @@ def run_study(cfg: StudyConfig, echo: Callable[[str], None] = print) -> StudyRes
         session = LearningSession(deployment, policy="static", seed=cfg.seed, store=store, learner=learner)
         session.learn = False
         sim = TourSimulator(session, exhibits, model, seed=cfg.seed, store=store)
-        counts = {
-            "static": cfg.static,
-            "learning": cfg.learning,
-            "evaluation": cfg.evaluation,
-            "verification": cfg.verification,
-        }
-        bar = _progress(sum(counts.values()), cfg.progress)
+        phases = cfg.phases()
+        bar = _progress(sum(p.tours for p in phases), cfg.progress)
+        models = {cfg.visitor_model: model}
+        marks: list[tuple[float, str]] = []
+        learned = False
         week0 = 0
-        for phase in PHASES:
-            n = counts[phase]
-            if n <= 0:
+        for number, phase in enumerate(phases):
+            if phase.tours <= 0:
                 continue
-            if phase == "learning":
-                warm = session.warm_start_from_store(store)
+            spec = phase.visitor_model or cfg.visitor_model
+            if spec not in models:
+                models[spec] = visitor_model_for_map(spec, cfg.exhibits)
+            if models[spec] is not sim.model and number:
+                marks.append((week0 - 0.5, f"visitors: {spec.rsplit(':', 1)[-1]}"))
+            sim.model = models[spec]
+            if isinstance(sim.model, ChangingVisitorModel):
+                marks.extend(m for m in sim.model.marks() if m not in marks)
+            if phase.kind == "learning":
+                if not learned:
+                    _warm_start(session, store, learner, cfg, deployment.horizon, echo)
+                    learned = True
                 session.learn = True
                 session.policy_name = cfg.learned_policy
-                which = "the paper's learner" if cfg.paper else "pnpy's learner"
-                echo(
-                    f"learning: UCBVI ({which}) warm-started from {warm} static steps"
-                    f" (sigma={learner.sigma}, H={deployment.horizon}"
-                    + (f", sharing {learner.share:g} up to {learner.share_cap:g} steps a pair" if learner.share else "")
-                    + ")"
-                )
-                if session.migration is not None and session.migration.changed:
-                    echo(f"learning: the plans changed since the store was written: {session.migration.describe()}")
-            elif phase == "evaluation":
-                if counts["learning"] <= 0:  # evaluate what the static tours alone taught
+            elif phase.kind == "evaluation":
+                if not learned:  # evaluate what the static tours alone taught
                     session.warm_start_from_store(store)
+                    learned = True
                 session.learn = False
                 session.policy_name = cfg.evaluation_policy
             else:
                 session.learn = False
                 session.policy_name = "static"
-            for i in range(n):
+            for i in range(phase.tours):
                 week = week0 + int(i // TOURS_PER_WEEK)
                 t0 = week * 7 * 86400.0 + (i % TOURS_PER_WEEK) * (5 * 6 * 3600.0 / TOURS_PER_WEEK)
                 plan = rng.choice([p for p in TOURS if p in deployment.plans] or deployment.plan_names)
                 n_ex = exhibits.tours[plan].n_exhibits
-                sim.run_tour(plan, t0, meta={"phase": phase, "week": week, "exhibits": n_ex})
-                bar.update(phase)
-            week0 += int((n - 1) // TOURS_PER_WEEK) + 1
+                sim.run_tour(plan, t0, meta={"phase": phase.name, "week": week, "exhibits": n_ex})
+                bar.update(phase.name)
+            week0 += int((phase.tours - 1) // TOURS_PER_WEEK) + 1
         bar.close()
         admissible = deployment.admissible_pairs()
         summary, table = summarise(store, admissible, session.agent.n_visited_pairs)
@@ -159,7 +172,13 @@ def run_study(cfg: StudyConfig, echo: Callable[[str], None] = print) -> StudyRes
         if cfg.figures:
             from pnpy.report.figures import write_figures
 
-            figures = write_figures(store, out, admissible)
+            figures = write_figures(
+                store,
+                out,
+                admissible,
+                marks=[m for m in marks if m[0] < week0],
+                learning_phases={p.name for p in phases if p.kind == "learning"},
+            )
     if cfg.reference:
         from pnpy.museum.reference import reference_for
 
@@ -167,11 +186,31 @@ def run_study(cfg: StudyConfig, echo: Callable[[str], None] = print) -> StudyRes
         summary["reference"] = reference_summary(ref)
         table += "\n\n" + format_reference(ref, summary["phases"].get("static"))
     seconds = time.perf_counter() - started
+    total = sum(p.tours for p in phases)
+    summary["schedule"] = [asdict(p) for p in phases]
     summary["config"] = {k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(cfg).items() if k not in ("progress",)}
     summary["seconds"] = round(seconds, 1)
-    summary["tours_per_second"] = round(sum(counts.values()) / seconds, 1) if seconds else None
+    summary["tours_per_second"] = round(total / seconds, 1) if seconds else None
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     return StudyResult(summary, table, figures, db, seconds)
+
+
+def _warm_start(
+    session: LearningSession, store: EpisodeStore, learner: LearnerConfig, cfg: StudyConfig, horizon: int,
+    echo: Callable[[str], None],
+) -> None:
+    """The first learning phase: UCBVI's counts from every step already in the store."""
+    warm = session.warm_start_from_store(store)
+    which = "the paper's learner" if cfg.paper else "pnpy's learner"
+    echo(
+        f"learning: UCBVI ({which}) warm-started from {warm} static steps"
+        f" (sigma={learner.sigma}, H={horizon}"
+        + (f", sharing {learner.share:g} up to {learner.share_cap:g} steps a pair" if learner.share else "")
+        + (f", counts halving every {learner.memory:g} tours" if math.isfinite(learner.memory) else "")
+        + ")"
+    )
+    if session.migration is not None and session.migration.changed:
+        echo(f"learning: the plans changed since the store was written: {session.migration.describe()}")
 
 
 def summarise(store: EpisodeStore, admissible: int | None, agent_pairs: int | None = None) -> tuple[dict[str, Any], str]:
@@ -196,8 +235,8 @@ def summarise(store: EpisodeStore, admissible: int | None, agent_pairs: int | No
         },
         "exploration": {"visited_pairs": explored.visited, "admissible_pairs": explored.admissible, "share": explored.share},
     }
-    for phase in ("learning", "evaluation", "verification"):
-        if phase in table and "static" in table:
+    for phase in table:
+        if phase != "static" and "static" in table:
             summary[f"{phase}_vs_static_percent"] = relative_change(table, phase, "static")
     return summary, format_table(table, explored)
 

@@ -7,7 +7,7 @@ changes relative to the static phase and, when given, the exploration share.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Collection, Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -50,13 +50,14 @@ def format_table(
     """A plain-text table per phase, each phase's change against `baseline`, and exploration."""
     if not stats:
         return "no finished tours in the store"
-    header = f"{'phase':<14}{'tours':>7}{'exhibits':>10}{'completed':>11}{'ended':>8}{'engagement':>12}{'aborted':>9}"
+    w = max(14, max(len(p) for p in stats) + 2)
+    header = f"{'phase':<{w}}{'tours':>7}{'exhibits':>10}{'completed':>11}{'ended':>8}{'engagement':>12}{'aborted':>9}"
     lines = [header, "-" * len(header)]
     for phase, s in stats.items():
         eng = "-" if s.engagement_mean is None else f"{s.engagement_mean:.3f}"
         done = _pct(s.completion_rate) if s.tours else "-"
         ended = _pct(s.ended_rate) if s.tours else "-"
-        lines.append(f"{phase:<14}{s.tours:>7}{s.exhibits_mean:>10.2f}{done:>11}{ended:>8}{eng:>12}{s.aborted:>9}")
+        lines.append(f"{phase:<{w}}{s.tours:>7}{s.exhibits_mean:>10.2f}{done:>11}{ended:>8}{eng:>12}{s.aborted:>9}")
     if baseline in stats:
         changes = [(p, relative_change(stats, p, baseline)) for p in stats if p != baseline]
         if changes:
@@ -64,7 +65,7 @@ def format_table(
             lines.append(f"change against {baseline}:")
             for phase, c in changes:
                 lines.append(
-                    f"  {phase:<12} exhibits {_pct(c['exhibits'], True):>8}   completion {_pct(c['completion'], True):>8}"
+                    f"  {phase:<{w - 2}} exhibits {_pct(c['exhibits'], True):>8}   completion {_pct(c['completion'], True):>8}"
                     f"   engagement {_pct(c['engagement'], True):>8}"
                 )
     lines.append("")
@@ -125,7 +126,12 @@ def _broken(weeks: Sequence[WeekStats], values: Sequence[float | None]) -> tuple
     return xs, ys
 
 
-def _weekly_figure(weeks: Sequence[WeekStats], path: Path) -> Path:
+def _weekly_figure(
+    weeks: Sequence[WeekStats],
+    path: Path,
+    marks: Sequence[tuple[float, str]] = (),
+    learning_phases: Collection[str] = ("learning",),
+) -> Path:
     from matplotlib.patches import Patch
 
     fig = _figure(9, 14)
@@ -141,11 +147,16 @@ def _weekly_figure(weeks: Sequence[WeekStats], path: Path) -> Path:
             "line",
         ),
     ]
-    learning = _runs(weeks, "learning")
+    learning = sorted(run for phase in learning_phases for run in _runs(weeks, phase))
     axes = fig.subplots(len(panels) + 1, 1, sharex=True)
     for ax in axes:
         for first, last in learning:
             ax.axvspan(first - 0.5, last + 0.5, color=LEARNING_SHADE, lw=0, zorder=0)
+        for week, _ in marks:
+            ax.axvline(week, color="#b35806", lw=1.2, ls="--", zorder=3)
+    for week, label in marks:
+        axes[0].annotate(label, (week, 1.0), xycoords=("data", "axes fraction"), xytext=(3, -10),
+                         textcoords="offset points", fontsize=7, color="#b35806", va="top")
     for ax, (title, ylabel, values, style) in zip(axes, panels):
         if style == "bar":
             ax.bar([w.week for w in weeks], values, color="#555555", width=0.8, zorder=2)
@@ -243,12 +254,17 @@ def _exploration_figure(weeks: Sequence[WeekStats], admissible: int | None, path
 
 
 def write_figures(
-    store: EpisodeStore | Tours, out_dir: str | Path, admissible_pairs: int | None = None
+    store: EpisodeStore | Tours,
+    out_dir: str | Path,
+    admissible_pairs: int | None = None,
+    marks: Sequence[tuple[float, str]] = (),
+    learning_phases: Collection[str] = ("learning",),
 ) -> list[Path]:
     """Write the study's figures as PNGs into `out_dir`; returns their paths.
 
     weekly.png (tours, exhibits, completion, engagement, change of engagement per week, the
-    learning weeks shaded), describe_more.png and continuation.png (per stop and level,
+    weeks of `learning_phases` shaded, a dashed line at each (week, label) of `marks`: where the
+    visitors changed), describe_more.png and continuation.png (per stop and level,
     static and learned side by side), exploration.png (new and cumulative explored pairs).
     ReportError when the store holds no finished tour.
     """
@@ -267,7 +283,7 @@ def write_figures(
     more_stops = list(range(1, max(max_stop, 1) + 1))
     cont_stops = list(range(0, max_stop + 1))
     written = [
-        _weekly_figure(weeks, out / "weekly.png"),
+        _weekly_figure(weeks, out / "weekly.png", marks, learning_phases),
         _side_by_side(
             describe_more_share(data),
             more_stops,

@@ -155,6 +155,33 @@ def test_warm_start_reads_another_state_layout_by_meaning_or_skips_it(deployment
     store.close()
 
 
+def test_warm_cap_counts_a_pair_the_store_holds_often_as_that_many(deployment, tmp_path: Path) -> None:
+    """The static tour takes the same first steps every tour: with `warm_cap`, those pairs count
+    as `warm_cap` steps each (their mean kept), pairs seen less often keep every step."""
+    from collections import Counter
+
+    from pnpy.settings import LearnerConfig
+
+    with EpisodeStore(tmp_path / "episodes.db") as store:
+        for plan in ["art"] * 6 + ["tools"]:
+            run_episode(LearningSession(deployment, policy="static", seed=1, store=store), plan)
+        steps = [s for s in store.steps() if s.h < deployment.horizon]
+        per_pair = Counter((s.state, s.action) for s in steps)
+        (often, n_often), = [(k, n) for k, n in per_pair.most_common(1)]
+        assert n_often == 6
+        full = LearningSession(deployment, policy="ucbvi", seed=1, learner=LearnerConfig(share=0.0))
+        capped = LearningSession(deployment, policy="ucbvi", seed=1, learner=LearnerConfig(share=0.0, warm_cap=2))
+        assert full.warm_start_from_store(store) == capped.warm_start_from_store(store) == len(steps)
+    s, a = deployment.encode(state_from_key(often[0])), deployment.action_id[often[1]]
+    assert full.agent.count(s, a) == pytest.approx(6.0)
+    assert capped.agent.count(s, a) == pytest.approx(2.0)
+    rare = [k for k, n in per_pair.items() if n <= 2]
+    assert rare, per_pair
+    for state, action in rare[:5]:
+        pair = deployment.encode(state_from_key(state)), deployment.action_id[action]
+        assert capped.agent.count(*pair) == full.agent.count(*pair) == per_pair[state, action]
+
+
 def test_unknown_policy_is_refused(deployment) -> None:
     with pytest.raises(ValueError, match="unknown policy"):
         LearningSession(deployment, policy="clever")

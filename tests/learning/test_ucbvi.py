@@ -690,3 +690,55 @@ def test_custom_reward_outside_unit_interval_is_rejected() -> None:
     agent = staged(2, 1, 1, reward=lambda h, s, a: 2.0)
     with pytest.raises(ValueError, match=r"custom reward\(0, 0, 0\)"):
         agent.observe(0, 0, 0, 0.5, 1)
+
+
+# ---- discounted counts (memory) --------------------------------------------------------------------
+
+
+def test_memory_halves_a_count_in_that_many_episodes_and_keeps_its_mean() -> None:
+    agent = UCBVI(2, 2, 1, memory=10)
+    agent.observe(0, 0, 0, 0.8, 1, terminal=True)
+    agent.end_episode()
+    for _ in range(10):
+        agent.observe(0, 0, 1, 0.2, 1, terminal=True)
+        agent.end_episode()
+    assert agent.count(0, 0) == pytest.approx(0.5 ** (11 / 10))
+    f = 0.5 ** 0.1
+    assert agent.count(0, 1) == pytest.approx(sum(f**k for k in range(1, 11)))
+    greedy = UCBVI(2, 2, 1, memory=10, greedy_pessimism=0.0, optimism="step")
+    greedy.observe(0, 0, 0, 0.8, 1, terminal=True)
+    greedy.end_episode()
+    for _ in range(30):
+        greedy.end_episode()  # nothing new observed: nothing forgotten
+    assert greedy.count(0, 0) == pytest.approx(0.5**0.1)
+    assert greedy.greedy(0, 0, [0]) == 0
+
+
+def _episodes_until_switch(memory: float) -> int:
+    """A two-armed bandit whose better arm turns bad after 300 episodes: episodes until the
+    learner mostly takes the other arm again."""
+    rng = np.random.default_rng(5)
+    agent = UCBVI(2, 2, 1, memory=memory, seed=5)
+    means = [0.9, 0.5]
+    recent: list[int] = []
+    for episode in range(3000):
+        if episode == 300:
+            means = [0.1, 0.5]
+        a = agent.act(0, 0, [0, 1])
+        agent.observe(0, 0, a, float(rng.random() < means[a]), 1, terminal=True)
+        agent.end_episode()
+        if episode >= 300:
+            recent = (recent + [a])[-20:]
+            if len(recent) == 20 and recent.count(1) >= 16:
+                return episode - 300
+    return 3000
+
+
+def test_a_learner_that_forgets_follows_a_change_the_stationary_one_is_slow_to_see() -> None:
+    stationary, forgetting = _episodes_until_switch(math.inf), _episodes_until_switch(30)
+    assert forgetting < stationary / 2, (forgetting, stationary)
+
+
+def test_memory_must_be_positive() -> None:
+    with pytest.raises(ValueError, match="memory"):
+        UCBVI(2, 2, 1, memory=0)

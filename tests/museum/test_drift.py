@@ -65,3 +65,15 @@ def test_the_simulator_runs_tours_with_a_drifting_model() -> None:
     sim = TourSimulator(LearningSession(dep), load_exhibits(), model, seed=2)
     results = [sim.run_tour("art", t) for t in (0.0, 600.0, 2 * WEEK, 2 * WEEK + 600.0)]
     assert all(r.outcome in ("ended", "stopped", "abandoned") for r in results)
+
+
+def test_the_changed_model_is_what_both_models_become_and_says_nothing_changes() -> None:
+    from pnpy.museum.drift import ChangedVisitorModel, ChangingVisitorModel, SlowDriftVisitorModel
+
+    changed, step, slow = ChangedVisitorModel(), StepChangeVisitorModel(), SlowDriftVisitorModel()
+    for tour in ("art", "tools"):
+        assert changed.appeal_at(tour, 0.0) == step.appeal_at(tour, 30 * WEEK) == pytest.approx(slow.appeal_at(tour, 60 * WEEK))
+    assert isinstance(step, ChangingVisitorModel) and isinstance(slow, ChangingVisitorModel)
+    assert not isinstance(changed, ChangingVisitorModel)
+    assert step.marks() == [(19.0, "the liked exhibits change")]
+    assert [w for w, _ in slow.marks()] == [15.0, 41.0]
