@@ -32,8 +32,14 @@ sys.path.insert(0, str(ROOT))
 MODELS = {
     "step": ("pnpy.museum.drift:StepChangeVisitorModel", "the liked exhibits change places at week 19"),
     "slow": ("pnpy.museum.drift:SlowDriftVisitorModel", "appeals move from week 15 to week 41"),
+    "audience": ("pnpy.museum.visitor:DefaultVisitorModel", "at week 19 the default visitors give way to the themes model's"),
 }
-AFTER_MODEL = "pnpy.museum.drift:ChangedVisitorModel"
+AFTER_MODEL = {
+    "step": "pnpy.museum.drift:ChangedVisitorModel",
+    "slow": "pnpy.museum.drift:ChangedVisitorModel",
+    "audience": str(ROOT / "tests/fixtures/visitors/themes.py") + ":ThemeVisitorModel",
+}
+AUDIENCE_WEEK = 19.0
 
 
 def change_week(name: str) -> float:
@@ -42,6 +48,8 @@ def change_week(name: str) -> float:
 
     if name == "step":
         return StepChangeVisitorModel().change_week
+    if name == "audience":
+        return AUDIENCE_WEEK
     m = SlowDriftVisitorModel()
     return m.start_week + m.drift_weeks
 
@@ -55,13 +63,16 @@ def run_one(job: tuple[str, float, int, int, int]) -> dict:
 
     name, memory, seed, static, after = job
     first_learning_week = math.ceil(static / TOURS_PER_WEEK)
-    learning = round((change_week(name) - first_learning_week) * TOURS_PER_WEEK) + after
+    before = round((change_week(name) - first_learning_week) * TOURS_PER_WEEK)
+    schedule = [SchedulePhase("static", static), SchedulePhase("learning", before + after)]
+    if name == "audience":  # a phase of its own with the new visitors, from the change week on
+        schedule[1:] = [SchedulePhase("learning", before), SchedulePhase("learning", after, visitor_model=AFTER_MODEL[name])]
     with tempfile.TemporaryDirectory() as tmp:
         cfg = StudyConfig(
             out=Path(tmp),
             seed=seed,
             visitor_model=MODELS[name][0],
-            schedule=[SchedulePhase("static", static), SchedulePhase("learning", learning)],
+            schedule=schedule,
             memory=memory,
             figures=False,
             reference=False,
@@ -106,7 +117,7 @@ def _spread(values: list[float]) -> str:
     return f"{statistics.mean(values):.0f} ± {statistics.pstdev(values):.0f}"
 
 
-def figure(runs: list[dict], refs: dict[str, float], static_weeks: int, path: Path) -> None:
+def figure(runs: list[dict], all_refs: dict[str, dict[str, float]], static_weeks: int, path: Path) -> None:
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
@@ -117,7 +128,8 @@ def figure(runs: list[dict], refs: dict[str, float], static_weeks: int, path: Pa
     FigureCanvasAgg(fig)
     axes = fig.subplots(len(models), 1, squeeze=False)[:, 0]
     colours = ["#222222", "#1f77b4", "#d62728", "#2ca02c"]
-    for ax, name in zip(axes, models):
+    for tag, ax, name in zip("abc", axes, models):
+        refs = all_refs[name]
         mine = [r for r in runs if r["model"] == name]
         last = max(w for r in mine for w in r["weeks"])
         ax.axvspan(static_weeks - 0.5, last + 0.5, color="#cfe2f3", lw=0, zorder=0)
@@ -130,15 +142,14 @@ def figure(runs: list[dict], refs: dict[str, float], static_weeks: int, path: Pa
         ax.axhline(refs["before"], color="grey", lw=1, ls=":", label="best fixed, visitors before")
         ax.axhline(refs["after"], color="#b35806", lw=1, ls=":", label="best fixed, visitors after")
         ax.axhline(0.9 * refs["after"], color="#b35806", lw=0.8, ls="-.", label="90% of it (the target)")
-        if name == "step":
-            ax.axvline(StepChangeVisitorModel().change_week, color="#b35806", lw=1.2, ls="--")
-            title = "(a) step change: the liked exhibits change places at week 19"
-        else:
+        if name == "slow":
             m = SlowDriftVisitorModel()
             ax.axvline(m.start_week, color="#b35806", lw=1.2, ls="--")
             ax.axvline(m.start_week + m.drift_weeks, color="#b35806", lw=1.2, ls="--")
-            title = "(b) slow drift: appeals move from week 15 to week 41"
-        ax.set_title(title, fontsize=10, loc="left")
+        else:
+            week = StepChangeVisitorModel().change_week if name == "step" else AUDIENCE_WEEK
+            ax.axvline(week, color="#b35806", lw=1.2, ls="--")
+        ax.set_title(f"({tag}) {name}: {MODELS[name][1]}", fontsize=10, loc="left")
         ax.set_ylabel("exhibits per tour")
         ax.set_xlabel("week (learning shaded)")
         ax.grid(axis="y", alpha=0.3)
@@ -167,23 +178,26 @@ def main() -> int:
     from pnpy.museum.study import TOURS_PER_WEEK
 
     print("best fixed policies (the stand-in's search, cached) ...", file=sys.stderr)
+    before = reference_for(workers=args.jobs).pooled.exhibits_mean
     refs = {
-        "before": reference_for().pooled.exhibits_mean,
-        "after": reference_for(AFTER_MODEL, workers=args.jobs).pooled.exhibits_mean,
+        name: {"before": before, "after": reference_for(AFTER_MODEL[name], workers=args.jobs).pooled.exhibits_mean}
+        for name in args.models
     }
-    target = 0.9 * refs["after"]
     jobs = [(m, mem, s, args.static, args.after) for m in args.models for mem in args.memories for s in args.seeds]
     print(f"{len(jobs)} studies on {args.jobs} processes ...", file=sys.stderr)
     with ProcessPoolExecutor(args.jobs) as pool:
         runs = list(pool.map(run_one, jobs))
-    print(f"best fixed exhibits per tour: {refs['before']:.2f} before the change, {refs['after']:.2f} after"
-          f" (target {target:.2f}); trailing mean of {args.window} tours\n")
+    print(f"trailing mean of {args.window} tours; target: 90% of the best fixed policy's exhibits for the visitors after")
+    for name in args.models:
+        print(f"  {name}: best fixed {refs[name]['before']:.2f} before the change, {refs[name]['after']:.2f} after"
+              f" (target {0.9 * refs[name]['after']:.2f})")
+    print()
     print(f"{'model':<6}{'learner':<28}{'tours to recover':>20}{'exhibits, last window':>24}")
     rows = []
     for name in args.models:
         for memory in args.memories:
             mine = [r for r in runs if r["model"] == name and r["memory"] == memory]
-            rec = [recovery(r, target, args.window) for r in mine]
+            rec = [recovery(r, 0.9 * refs[name]["after"], args.window) for r in mine]
             tail = [statistics.mean(r["exhibits"][-args.window:]) for r in mine]
             got = [x for x in rec if x is not None]
             shown = _spread([float(x) for x in got]) if got else ""
@@ -193,7 +207,7 @@ def main() -> int:
             print(f"{name:<6}{label:<28}{shown:>20}{statistics.mean(tail):>16.2f} ± {statistics.pstdev(tail):.2f}")
             rows.append({"model": name, "memory": memory, "recovery": rec, "tail_exhibits": tail})
     if args.json:
-        args.json.write_text(json.dumps({"references": refs, "target": target, "rows": rows,
+        args.json.write_text(json.dumps({"references": refs, "rows": rows,
                                          "runs": runs}, default=str) + "\n")
     if args.figure:
         figure(runs, refs, math.ceil(args.static / TOURS_PER_WEEK), args.figure)

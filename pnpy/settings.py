@@ -6,6 +6,7 @@ A settings file is YAML (safe-loaded) with any of::
     sigma: 20             # UCBVI's bonus parameter
     optimistic: true      # untried pairs start at Q = H - h
     paper: false          # the paper's learner configuration (see LearnerConfig, PAPER_LEARNER)
+    memory: 2000          # counts halve every 2,000 tours, for visitors who change (default: never)
     seed: 0
 
 Command-line options override it. Plans are never edited to change how choices are made.
@@ -24,7 +25,7 @@ from pnpy.core.located_yaml import load_located
 POLICIES = ("static", "ucbvi", "greedy", "random")
 """The choice policies, everywhere one is named (settings, command lines, the ROS node)."""
 KEYS: dict[str, type | tuple[type, ...]] = {
-    "policy": str, "sigma": (int, float), "optimistic": bool, "paper": bool, "seed": int,
+    "policy": str, "sigma": (int, float), "optimistic": bool, "paper": bool, "seed": int, "memory": (int, float),
 }
 
 DEFAULT_SIGMA = 20.0
@@ -127,13 +128,15 @@ class Settings:
     optimistic: bool = True
     paper: bool = False
     seed: int = 0
+    memory: float = math.inf
 
     def learner(self) -> LearnerConfig:
-        """The learner these settings describe (`paper` first, then sigma and optimism)."""
+        """The learner these settings describe (`paper` first, then sigma, optimism and memory)."""
         from dataclasses import replace
 
         base = PAPER_LEARNER if self.paper else LearnerConfig()
-        return replace(base, sigma=self.sigma, optimistic=self.optimistic if not self.paper else base.optimistic)
+        optimistic = self.optimistic if not self.paper else base.optimistic
+        return replace(base, sigma=self.sigma, optimistic=optimistic, memory=self.memory)
 
 
 def load_settings(path: str | Path | None) -> Settings:
@@ -165,5 +168,7 @@ def load_settings(path: str | Path | None) -> Settings:
             raise PlanError(f"setting {key!r} has the wrong type: {value!r}", where)
         if key == "policy" and value not in POLICIES:
             raise PlanError(f"unknown policy {value!r}; choose one of {', '.join(POLICIES)}", where)
-        setattr(settings, key, float(value) if key == "sigma" else value)
+        if key == "memory" and not value > 0:
+            raise PlanError(f"memory is a number of tours > 0 (leave it out: never forget), got {value!r}", where)
+        setattr(settings, key, float(value) if key in ("sigma", "memory") else value)
     return settings

@@ -45,6 +45,17 @@ def test_settings_file_chooses_the_policy(tmp_path: Path) -> None:
         assert [s.policy for s in store.steps()] == ["random"]
 
 
+def test_settings_memory_gives_the_learner_counts_that_forget(tmp_path: Path) -> None:
+    import math
+
+    from pnpy.settings import load_settings
+
+    settings = tmp_path / "pnpy.yaml"
+    settings.write_text("policy: ucbvi\nmemory: 1500\n")
+    assert load_settings(settings).learner().memory == 1500.0
+    assert math.isinf(load_settings(None).learner().memory)
+
+
 def test_bad_settings_file_is_located(tmp_path: Path) -> None:
     settings = tmp_path / "pnpy.yaml"
     settings.write_text("policy: random\nsigmaa: 3\n")
@@ -60,6 +71,7 @@ def test_bad_settings_file_is_located(tmp_path: Path) -> None:
         ("policy: random\nsigma: [1, 2]\n", "2:1", "setting 'sigma' has the wrong type: [1, 2]"),
         ("policy: random\npolicy: greedy\n", "2:1", "duplicate key 'policy'"),
         ("- policy\n", "1:1", "a settings file is a mapping of settings"),
+        ("policy: random\nmemory: 0\n", "2:1", "memory is a number of tours > 0"),
     ],
 )
 def test_settings_files_are_read_as_safely_as_plans(tmp_path: Path, text: str, where: str, message: str) -> None:
