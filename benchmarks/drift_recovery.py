@@ -12,7 +12,7 @@ Printed per model and memory: tours after the change until the mean of the last 
 tours is back at the target (mean ± spread over seeds; "not within N" when it never is), and
 the exhibits per tour over the last `--window` tours.
 
-    python benchmarks/drift_recovery.py --seeds 0 1 2 --memories inf 500
+    python benchmarks/drift_recovery.py --seeds 0 1 2 --memories inf 1000 --figure docs/figures/drift.png
 """
 
 from __future__ import annotations
@@ -104,6 +104,13 @@ def recovery(run: dict, target: float, window: int) -> int | None:
     return None
 
 
+def first_window(run: dict, window: int) -> float:
+    """Exhibits per tour over the first `window` tours after the change (its end, for the drift)."""
+    start = change_week(run["model"])
+    after = [e for w, e, p in zip(run["weeks"], run["exhibits"], run["phases"]) if p == "learning" and w >= start]
+    return statistics.mean(after[:window])
+
+
 def weekly(run: dict) -> dict[int, float]:
     sums: dict[int, list[int]] = {}
     for w, e in zip(run["weeks"], run["exhibits"]):
@@ -163,11 +170,11 @@ def figure(runs: list[dict], all_refs: dict[str, dict[str, float]], static_weeks
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--models", nargs="+", default=list(MODELS), choices=list(MODELS))
-    ap.add_argument("--memories", nargs="+", type=float, default=[math.inf, 500.0],
+    ap.add_argument("--memories", nargs="+", type=float, default=[math.inf, 1000.0],
                     help="LearnerConfig.memory values, in tours (inf: the stationary learner)")
     ap.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
     ap.add_argument("--static", type=int, default=2300)
-    ap.add_argument("--after", type=int, default=2500, help="learning tours after the change (its end, for the drift)")
+    ap.add_argument("--after", type=int, default=1500, help="learning tours after the change (its end, for the drift)")
     ap.add_argument("--window", type=int, default=156, help="tours in the trailing mean (about a week)")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--json", type=Path, help="write every number here")
@@ -192,20 +199,22 @@ def main() -> int:
         print(f"  {name}: best fixed {refs[name]['before']:.2f} before the change, {refs[name]['after']:.2f} after"
               f" (target {0.9 * refs[name]['after']:.2f})")
     print()
-    print(f"{'model':<6}{'learner':<28}{'tours to recover':>20}{'exhibits, last window':>24}")
+    print(f"{'model':<10}{'learner':<24}{'tours to recover':>20}{'exhibits, first window':>24}{'last window':>16}")
     rows = []
     for name in args.models:
         for memory in args.memories:
             mine = [r for r in runs if r["model"] == name and r["memory"] == memory]
             rec = [recovery(r, 0.9 * refs[name]["after"], args.window) for r in mine]
             tail = [statistics.mean(r["exhibits"][-args.window:]) for r in mine]
+            head = [first_window(r, args.window) for r in mine]
             got = [x for x in rec if x is not None]
             shown = _spread([float(x) for x in got]) if got else ""
             if len(got) < len(rec):
                 shown = f"{len(rec) - len(got)}/{len(rec)} not within {args.after}" + (f"; {shown}" if shown else "")
             label = "stationary" if math.isinf(memory) else f"memory {memory:g} tours"
-            print(f"{name:<6}{label:<28}{shown:>20}{statistics.mean(tail):>16.2f} ± {statistics.pstdev(tail):.2f}")
-            rows.append({"model": name, "memory": memory, "recovery": rec, "tail_exhibits": tail})
+            print(f"{name:<10}{label:<24}{shown:>20}{statistics.mean(head):>16.2f} ± {statistics.pstdev(head):.2f}"
+                  f"{statistics.mean(tail):>9.2f} ± {statistics.pstdev(tail):.2f}")
+            rows.append({"model": name, "memory": memory, "recovery": rec, "first_exhibits": head, "tail_exhibits": tail})
     if args.json:
         args.json.write_text(json.dumps({"references": refs, "rows": rows,
                                          "runs": runs}, default=str) + "\n")

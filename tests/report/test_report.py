@@ -203,6 +203,22 @@ def test_figures_are_written_and_open(store, tmp_path, matplotlib):
         assert image.ndim == 3 and image.shape[0] > 100 and image.shape[1] > 100
 
 
+def test_weekly_figure_marks_the_weeks_the_visitors_changed(store, tmp_path, matplotlib):
+    """A mark is a dashed line in the mark's colour across the panels: the plain figure has none
+    of that colour, the marked one has it."""
+    import numpy as np
+    from matplotlib.image import imread
+
+    plain = imread(write_figures(store, tmp_path / "plain")[0])
+    marked = imread(write_figures(store, tmp_path / "marked", marks=[(2.5, "visitors change")])[0])
+    def mark_pixels(image: np.ndarray) -> int:  # the mark's orange (#b35806), anti-aliased
+        r, g, b = image[..., 0], image[..., 1], image[..., 2]
+        return int(((r - b > 0.4) & (g - b > 0.2) & (r - g > 0.2)).sum())
+
+    assert mark_pixels(plain) == 0
+    assert mark_pixels(marked) > 200
+
+
 def test_figures_without_learned_tours(tmp_path, matplotlib):
     with EpisodeStore(tmp_path / "static.db") as s:
         record(s, "tools", "static", "static", 5, FULL_TOOLS, "ended")
