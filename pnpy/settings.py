@@ -78,6 +78,9 @@ class LearnerConfig:
     """Weight in [0, 1] at which a step also counts for its siblings, the states that differ only in
     which feature places are marked, as many of them (pnpy.learning.sharing; 0: each state learns
     alone; docs/museum.md, "Evidence sharing")."""
+    share_conditions: bool = False
+    """Share evidence across the condition bits too (`EvidenceSharing(across_conditions=True)`): a
+    condition in the state (`visitorAsked`) then costs the learner less."""
     share_cap: float = 10.0
     """The most shared evidence one pair takes, in steps: a prior of bounded strength, so a pair's
     own steps soon outweigh what its siblings saw (inf: no bound, measured worse on the other

@@ -159,7 +159,7 @@ class LearningSession:
         """What the last warm start kept of the store's steps, and why it dropped the others."""
         self._layouts_noted: set[tuple[int, str]] = set()
         self.warm_cap = cfg.warm_cap
-        self.sharing = EvidenceSharing(deployment, cfg.share) if cfg.share else None
+        self.sharing = EvidenceSharing(deployment, cfg.share, cfg.share_conditions) if cfg.share else None
         """Who else a step teaches (`LearnerConfig.share`); None: each state learns alone."""
         self._episode: _Episode | None = None
         self._policy: SessionPolicy = chosen.bind(self)

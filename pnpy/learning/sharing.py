@@ -12,11 +12,19 @@ nets admit a too. Each gets the step (s2, a, r, s2') at a fractional weight w, w
 changed as s changed into s' (the same feature places set and cleared, the same previous action,
 level and terminal outcome). With w small, a sibling's own steps soon outweigh what it borrowed,
 so a pair whose outcome does depend on the exhibits shown before is still learned as itself.
+
+With `across_conditions`, the states that differ in the condition bits (`learning: features:`
+conditions such as `visitorAsked`) are siblings too, of the state itself and of each sibling
+above: a condition in the state then costs the learner less, since the steps of one value
+teach the other at weight w until its own steps outweigh them. The successor keeps the
+condition bits observed (what the visitor did next is not changed by what they did before).
 """
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Iterator
+from dataclasses import replace
 
 from pnpy.learning.mdp import NO_TERMINAL, Deployment, MdpState
 
@@ -26,11 +34,13 @@ FlagKey = tuple[str, tuple[int, ...], str]
 class EvidenceSharing:
     """The siblings of a deployment's steps (see the module docstring); `weight` in (0, 1]."""
 
-    def __init__(self, deployment: Deployment, weight: float) -> None:
+    def __init__(self, deployment: Deployment, weight: float, across_conditions: bool = False) -> None:
         if not 0.0 < weight <= 1.0:
             raise ValueError(f"the weight of shared evidence must be in (0, 1], got {weight!r}")
         self.deployment = deployment
         self.weight = float(weight)
+        self.across_conditions = bool(across_conditions and deployment.n_condition_flags)
+        self._condition_values = list(itertools.product((0, 1), repeat=deployment.n_condition_flags))
         self._decisions = deployment.decision_states()
         by_stage: dict[tuple[str, str, int], list[tuple[int, ...]]] = {}
         for plan, flags, previous in self._decisions:
@@ -49,11 +59,28 @@ class EvidenceSharing:
         if pairs is None:
             pairs = self._cache[key] = self._sibling_flags(key)
         rest, next_rest = state.flags[n:], next_state.flags[n:]
+        after = MdpState(next_state.plan, (), next_state.previous, next_state.level, next_state.terminal)
         for sibling, sibling_next in pairs:
             yield (
                 MdpState(state.plan, sibling + rest, state.previous, state.level, state.terminal),
-                MdpState(next_state.plan, sibling_next + next_rest, next_state.previous, next_state.level, next_state.terminal),
+                replace(after, flags=sibling_next + next_rest),
             )
+        if not self.across_conditions or not self._admits(key):
+            return
+        c = dep.n_condition_flags
+        conditions, last = rest[:c], rest[c:]
+        for sibling, sibling_next in [(flags, next_flags), *pairs]:
+            for values in self._condition_values:
+                if values == conditions:
+                    continue
+                yield (
+                    MdpState(state.plan, sibling + values + last, state.previous, state.level, state.terminal),
+                    replace(after, flags=sibling_next + next_rest),
+                )
+
+    def _admits(self, key: tuple[FlagKey, str, tuple[int, ...], str, bool]) -> bool:
+        (plan, flags, previous), action = key[0], key[1]
+        return action in self._decisions.get((plan, flags, previous), ())
 
     def _sibling_flags(
         self, key: tuple[FlagKey, str, tuple[int, ...], str, bool]
