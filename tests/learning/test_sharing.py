@@ -97,3 +97,48 @@ def test_shared_evidence_is_a_prior_of_bounded_strength() -> None:
         greedy.observe(0, 1, 0, 1.0, 2, weight=1.5)
     with pytest.raises(ValueError, match="shared_cap"):
         UCBVI(4, 2, 3, shared_cap=0)
+
+
+@pytest.fixture(scope="module")
+def asked_deployment(tmp_path_factory):
+    """The museum plans with the `visitorAsked` condition as a state bit."""
+    folder = tmp_path_factory.mktemp("asked")
+    for f in MUSEUM.parent.iterdir():
+        if f.is_file():
+            (folder / f.name).write_bytes(f.read_bytes())
+    plan = folder / MUSEUM.name
+    plan.write_text(plan.read_text().replace("  features: [gotoExhibit_*]", "  features: [gotoExhibit_*, visitorAsked]", 1))
+    return load_deployment([str(plan)])
+
+
+def test_across_conditions_a_step_also_teaches_the_other_condition_values(asked_deployment) -> None:
+    dep = asked_deployment
+    assert dep.n_condition_flags == 1
+    n = dep.n_place_flags
+
+    def state(shown: set[int], asked: int, previous: str) -> MdpState:
+        place = tuple(1 if k + 1 in shown else 0 for k in range(n))
+        rest = (asked,) + (0,) * (dep.n_flags - n - 1)
+        return MdpState("art", place + rest, previous, "MEDIUM", "none")
+
+    s, s2 = state({1, 2}, 1, "describeExhibit"), state({1, 2, 4}, 0, "gotoExhibit_4")
+    plain = list(EvidenceSharing(dep, 0.2).siblings(s, "gotoExhibit_4", s2))
+    across = list(EvidenceSharing(dep, 0.2, across_conditions=True).siblings(s, "gotoExhibit_4", s2))
+    assert all(a.flags[n] == 1 for a, _ in plain)  # the plain siblings keep the condition bit
+    extra = [pair for pair in across if pair not in plain]
+    # the state itself and each plain sibling, with visitorAsked the other way round
+    assert len(extra) == len(plain) + 1
+    assert (state({1, 2}, 0, "describeExhibit"), s2) in extra
+    for sibling, sibling_next in extra:
+        assert sibling.flags[n] == 0 and sibling_next.flags[n:] == s2.flags[n:]
+        assert sibling.flags[:n] in {a.flags[:n] for a, _ in plain} | {s.flags[:n]}
+    # nothing for a step the nets do not admit
+    assert list(EvidenceSharing(dep, 0.2, across_conditions=True).siblings(s, "gotoExhibit_1", s2)) == []
+
+
+def test_across_conditions_changes_nothing_without_condition_bits(deployment) -> None:
+    s = _state(deployment, "art", {1, 2}, "describeExhibit")
+    s2 = _state(deployment, "art", {1, 2, 4}, "gotoExhibit_4")
+    assert list(EvidenceSharing(deployment, 0.2, across_conditions=True).siblings(s, "gotoExhibit_4", s2)) == list(
+        EvidenceSharing(deployment, 0.2).siblings(s, "gotoExhibit_4", s2)
+    )
