@@ -81,7 +81,7 @@ def parse_yaml(data: bytes, source: str) -> yaml.Node | None:
     except yaml.YAMLError as exc:
         raise _error(_python_error(text, source) or exc, text, source) from None
     except RecursionError:
-        raise PlanError(f"YAML nests deeper than {MAX_DEPTH} levels", Location(source)) from None
+        raise PlanError(f"YAML nests deeper than {MAX_DEPTH} levels", _too_deep_at(text, source)) from None
     if node is not None:
         check_tree(node)
     return node
@@ -96,6 +96,24 @@ def _compose(loader_class: type, text: str, source: str) -> yaml.Node | None:
         return node
     finally:
         loader.dispose()
+
+
+def _too_deep_at(text: str, source: str) -> Location:
+    """Where the nesting first goes past MAX_DEPTH, read from the parser's events (the parser
+    keeps a stack, not recursion, so this works where composing the tree overflowed)."""
+    depth = 0
+    try:
+        for event in yaml.parse(_named(text, source), Loader=yaml.SafeLoader):
+            if isinstance(event, (yaml.MappingStartEvent, yaml.SequenceStartEvent)):
+                depth += 1
+                if depth > MAX_DEPTH:
+                    mark = event.start_mark
+                    return Location(source, mark.line + 1, mark.column + 1)
+            elif isinstance(event, (yaml.MappingEndEvent, yaml.SequenceEndEvent)):
+                depth -= 1
+    except (yaml.YAMLError, RecursionError):
+        pass
+    return Location(source)
 
 
 def _python_error(text: str, source: str) -> yaml.YAMLError | None:

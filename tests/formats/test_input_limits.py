@@ -183,3 +183,16 @@ def test_bindings_files_get_the_same_checks(tmp_path: Path) -> None:
     with pytest.raises(Exception) as info:
         load_bindings(path)
     assert re.match(rf"^{re.escape(str(path))}:2:\d+: .*U\+0007", str(info.value)), str(info.value)
+
+
+def test_deep_nesting_is_located_without_libyaml_too(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """PyYAML's pure-Python composer recurses and overflows on deep nesting: the error still
+    names the line and column where the nesting goes past the limit."""
+    import yaml
+
+    from pnpy.core import located_yaml
+
+    monkeypatch.setattr(located_yaml, "_Loader", yaml.SafeLoader)
+    plan = write(tmp_path, "deep.yaml", nested_lists(3000))
+    line = one_error(run_cli("validate", str(plan)), plan)
+    assert f"{plan}:3:" in line and "nest" in line, line
