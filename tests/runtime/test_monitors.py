@@ -259,7 +259,8 @@ def test_jsonl_encoding_matches_the_json_module():
     events = [
         ActionEnded(1.5, 3, "tour", 'say_"hi"', "p\u00e91", "failed", "no path\n", None, False),
         MarkingChanged(0.25, 2, "tour", {"p1": 0, "p2": 1}, ("t1", "t2"), {"t2": "ucbvi"}),
-        RunStarted(0.0, "tour", "x.pnml", "static", {"init": 1}, {"k": [1, 2.5, None]}),
+        RunStarted(0.0, "tour", "x.pnml", "static", {"init": 1}, {"k": [1, 2.5, None], "on": True, "n": {"a": False}}),
+        RunStarted(0.0, "tour", "x.pnml", "static", {"init": 1}, {1: "int key", "b": 2}),
         RunEnded(float("inf"), 9, "tour", "goal", None),
     ]
     from pnpy.runtime.monitors.events import to_dict

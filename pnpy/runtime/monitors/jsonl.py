@@ -139,13 +139,15 @@ def _value(v: Any) -> str:
     if tv is dict:
         if not v:
             return "{}"
-        if all(type(k) is str for k in v):  # ints (marking counts) and strings inline
-            items = [
-                encode_basestring(k)
-                + ":"
-                + (int.__repr__(x) if type(x) is int else encode_basestring(x) if type(x) is str else _value(x))
-                for k, x in v.items()
-            ]
+        items = []  # ints (marking counts) and strings inline; one pass, no key check apart
+        for k, x in v.items():
+            if type(k) is not str:
+                break
+            tx = type(x)
+            items.append(
+                encode_basestring(k) + ":" + (int.__repr__(x) if tx is int else encode_basestring(x) if tx is str else _value(x))
+            )
+        else:
             return "{" + ",".join(items) + "}"
     elif tv is tuple or tv is list:
         return "[" + ",".join([encode_basestring(x) if type(x) is str else _value(x) for x in v]) + "]"
