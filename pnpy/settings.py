@@ -19,8 +19,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TypedDict
 
-from pnpy.core.diagnostics import Location, PlanError
-from pnpy.core.located_yaml import load_located
+from pnpy.core.diagnostics import PlanError
+from pnpy.core.located_yaml import load_located_file
 
 POLICIES = ("static", "ucbvi", "greedy", "random")
 """The choice policies, everywhere one is named (settings, command lines, the ROS node)."""
@@ -150,14 +150,7 @@ def load_settings(path: str | Path | None) -> Settings:
     settings = Settings()
     if path is None:
         return settings
-    shown = str(path)
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except OSError as exc:
-        raise PlanError(f"cannot read settings file: {exc.strerror}", Location(shown)) from None
-    except UnicodeDecodeError as exc:
-        raise PlanError(f"settings file is not UTF-8 text: {exc.reason}", Location(shown)) from None
-    root = load_located(text, shown)
+    root = load_located_file(path, "settings file")
     if root is None:
         return settings
     if not root.is_mapping:

@@ -19,6 +19,7 @@ from __future__ import annotations
 import io
 from collections.abc import Iterator
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import yaml
@@ -279,6 +280,19 @@ def load_located(text: str, source: str) -> Node | None:
     if root is None:
         return None
     return _convert(root, source, SafeConstructor())
+
+
+def load_located_file(path: str | Path, what: str) -> Node | None:
+    """`load_located` of a file (`what` names it in errors: "settings file"); one located
+    PlanError when it cannot be read or is not UTF-8 text."""
+    shown = str(path)
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except OSError as exc:
+        raise PlanError(f"cannot read {what}: {exc.strerror}", Location(shown)) from None
+    except UnicodeDecodeError as exc:
+        raise PlanError(f"{what} is not UTF-8 text: {exc.reason}", Location(shown)) from None
+    return load_located(text, shown)
 
 
 def _convert(node: yaml.Node, source: str, constructor: SafeConstructor) -> Node:

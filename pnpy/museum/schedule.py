@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from pnpy.core.diagnostics import Location, PlanError
-from pnpy.core.located_yaml import Node, load_located
+from pnpy.core.located_yaml import Node, load_located_file
 
 KINDS = ("static", "learning", "evaluation", "verification")
 """What a phase's tours do (the study's four phases)."""
@@ -62,16 +62,9 @@ def default_schedule(static: int, learning: int, evaluation: int, verification: 
 
 def load_schedule(path: str | Path) -> list[SchedulePhase]:
     """Read a schedule file; one located PlanError for anything wrong in it."""
-    shown = str(path)
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except OSError as exc:
-        raise PlanError(f"cannot read schedule file: {exc.strerror}", Location(shown)) from None
-    except UnicodeDecodeError as exc:
-        raise PlanError(f"schedule file is not UTF-8 text: {exc.reason}", Location(shown)) from None
-    root = load_located(text, shown)
+    root = load_located_file(path, "schedule file")
     if root is None or not root.is_mapping or "phases" not in root.value:
-        raise PlanError("a schedule file is a mapping with a list of `phases:`", root.loc if root else Location(shown))
+        raise PlanError("a schedule file is a mapping with a list of `phases:`", root.loc if root else Location(str(path)))
     extra = [k for k in root.value if k != "phases"]
     if extra:
         node = root.value[extra[0]]
