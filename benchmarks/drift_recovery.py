@@ -91,10 +91,15 @@ def run_one(job: tuple[str, float, int, int, int]) -> dict:
     }
 
 
+def after_change(run: dict) -> list[int]:
+    """Exhibits of each learning tour from the change (the end of the drift) on."""
+    start = change_week(run["model"])
+    return [e for w, e, p in zip(run["weeks"], run["exhibits"], run["phases"]) if p == "learning" and w >= start]
+
+
 def recovery(run: dict, target: float, window: int) -> int | None:
     """Tours after the change until the trailing `window`-tour mean is at `target` (None: never)."""
-    start = change_week(run["model"])
-    after = [e for w, e, p in zip(run["weeks"], run["exhibits"], run["phases"]) if p == "learning" and w >= start]
+    after = after_change(run)
     total = sum(after[:window])
     for n in range(window, len(after) + 1):
         if n > window:
@@ -106,9 +111,7 @@ def recovery(run: dict, target: float, window: int) -> int | None:
 
 def first_window(run: dict, window: int) -> float:
     """Exhibits per tour over the first `window` tours after the change (its end, for the drift)."""
-    start = change_week(run["model"])
-    after = [e for w, e, p in zip(run["weeks"], run["exhibits"], run["phases"]) if p == "learning" and w >= start]
-    return statistics.mean(after[:window])
+    return statistics.mean(after_change(run)[:window])
 
 
 def weekly(run: dict) -> dict[int, float]:

@@ -158,7 +158,6 @@ class LearningSession:
         self.migration: MigrationReport | None = None
         """What the last warm start kept of the store's steps, and why it dropped the others."""
         self._layouts_noted: set[tuple[int, str]] = set()
-        self.warm_cap = cfg.warm_cap
         self.sharing = EvidenceSharing(deployment, cfg.share, cfg.share_conditions) if cfg.share else None
         """Who else a step teaches (`LearnerConfig.share`); None: each state learns alone."""
         self._episode: _Episode | None = None
@@ -333,10 +332,11 @@ class LearningSession:
                 continue  # a step the plans of today cannot take (pnpy.learning.migration)
             steps.append((step.h, mapped[0], step.action, step.reward, mapped[1]))
         by_stage = self.agent.stage_counts
-        per_pair = Counter((h if by_stage else 0, state, action) for h, state, action, _, _ in steps)
-        for h, state, action, reward, next_state in steps:
-            weight = min(1.0, self.warm_cap / per_pair[h if by_stage else 0, state, action])
-            self.observe(h, state, action, reward, next_state, weight=weight)
+        pairs = [(h if by_stage else 0, state, action) for h, state, action, _, _ in steps]
+        per_pair = Counter(pairs)
+        cap = self.learner.warm_cap
+        for (h, state, action, reward, next_state), pair in zip(steps, pairs):
+            self.observe(h, state, action, reward, next_state, weight=min(1.0, cap / per_pair[pair]))
         n = len(steps)
         self.agent.end_episode()
         self.migration = mapping.report

@@ -86,7 +86,7 @@ class EvidenceSharing:
         self, key: tuple[FlagKey, str, tuple[int, ...], str, bool]
     ) -> list[tuple[tuple[int, ...], tuple[int, ...]]]:
         (plan, flags, previous), action, next_flags, next_previous, ended = key
-        if action not in self._decisions.get((plan, flags, previous), ()):
+        if not self._admits(key):
             return []  # not a decision the nets admit: nothing to generalise from
         set_bits = tuple(b and not f for f, b in zip(flags, next_flags))
         cleared = tuple(f and not b for f, b in zip(flags, next_flags))
