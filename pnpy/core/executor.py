@@ -131,9 +131,52 @@ class PlanEnded:
 
 
 class Observer(Protocol):
-    """Anything that watches execution: one method, typed events."""
+    """Anything that watches execution: one method, typed events.
+
+    An observer may also say which event types it reads (`ObserverBase.wants`: a collection of
+    `StepStarted`, `TransitionFired`, `ActionEvent`, `PlanEnded`; None: all). The executor
+    makes an event only when some observer reads its type, so an observer that reads nothing
+    costs nothing per step. Events are routed when a step starts: an observer added, or whose
+    `wants` changed (it calls `Executor.reroute()`), reads from the next step on."""
 
     def on_event(self, event: object) -> None: ...
+
+
+class ObserverBase:
+    """An executor observer with the optional hook declared: `wants` (None: every event)."""
+
+    wants: Iterable[type] | None = None
+
+    def on_event(self, event: object) -> None:
+        """Receive one executor event (no-op here)."""
+
+
+def _wants_of(observer: object) -> frozenset[type] | None:
+    wants = observer.wants if isinstance(observer, ObserverBase) else getattr(observer, "wants", None)  # optional hook
+    return None if wants is None else frozenset(wants)
+
+
+@dataclass(frozen=True)
+class _Routes:
+    """Which observers read each event type; remade when the observers or their wants change."""
+
+    size: int
+    version: int
+    step: tuple[Observer, ...]
+    fired: tuple[Observer, ...]
+    action: tuple[Observer, ...]
+    ended: tuple[Observer, ...]
+
+    @classmethod
+    def of(cls, observers: list[Observer], version: int) -> _Routes:
+        wants = [(o, _wants_of(o)) for o in observers]
+
+        def reading(kind: type) -> tuple[Observer, ...]:
+            return tuple(o for o, w in wants if w is None or kind in w)
+
+        return cls(
+            len(observers), version, reading(StepStarted), reading(TransitionFired), reading(ActionEvent), reading(PlanEnded)
+        )
 
 
 @dataclass
@@ -182,6 +225,9 @@ class Executor:
         self.policy: ChoicePolicy = policy or PlanDefaults()
         self.strict = strict
         self.observers: list[Observer] = list(observers)
+        """Who watches this run; events are routed by their `wants` (see `Observer`)."""
+        self._route_version = 0
+        self._routes = _Routes.of(self.observers, 0)
         self.path = path or plan.name
         self.game = TokenGame(plan.net)
         self.step_count = 0
@@ -226,6 +272,18 @@ class Executor:
     def marking(self) -> list[int]:
         return self.game.marking
 
+    def reroute(self) -> None:
+        """Read the observers' `wants` again (an observer calls this when its wants change;
+        adding or removing an observer is noticed without it)."""
+        self._route_version += 1
+
+    def _routed(self) -> _Routes:
+        """Who reads each event type now."""
+        routes = self._routes
+        if routes.size != len(self.observers) or routes.version != self._route_version:
+            routes = self._routes = _Routes.of(self.observers, self._route_version)
+        return routes
+
     def reset(self) -> None:
         """Back to the initial marking, with nothing running."""
         self.end_all()
@@ -247,8 +305,9 @@ class Executor:
             return self.status
         self.step_count += 1
         k = self.step_count
-        if self.observers:
-            self._emit(StepStarted(k, self.path))
+        readers = self._routed().step
+        if readers:
+            self._deliver(readers, StepStarted(k, self.path))
         self._begin_step(k)
         self._cache.clear()
         running = self.running
@@ -311,8 +370,9 @@ class Executor:
             if not game.is_enabled(t):
                 continue
             game.fire(t)
-            if self.observers:
-                self._emit(TransitionFired(self.step_count, t, self.path, chosen.get(t)))
+            readers = self._routes.fired
+            if readers:
+                self._deliver(readers, TransitionFired(self.step_count, t, self.path, chosen.get(t)))
             for kind, action, place, sub in calls[t]:
                 self._apply(kind, action, place, sub)
 
@@ -434,10 +494,6 @@ class Executor:
 
     # -- calls ----------------------------------------------------------------------------
 
-    def _make_calls(self, tr: PlanTransition) -> None:
-        for kind, action, place, sub in self._calls[tr.index]:
-            self._apply(kind, action, place, sub)
-
     def _apply(self, kind: EventKind, action: str, place: int, sub: bool = False) -> None:
         running = self.running
         if kind is START:
@@ -467,8 +523,9 @@ class Executor:
             if kind is INTERRUPT:
                 self.suspended[place] = ex
             self._call(ex, kind, place)
-        if self.observers:
-            self._emit(ActionEvent(self.step_count, kind, action, place, self.path, sub))
+        readers = self._routes.action  # routed at the start of the step
+        if readers:
+            self._deliver(readers, ActionEvent(self.step_count, kind, action, place, self.path, sub))
 
     def _create(self, action: str, place: int) -> Executable | None:
         sub = self.plan.subplans.get(action)
@@ -540,15 +597,23 @@ class Executor:
 
     # -- observers ------------------------------------------------------------------------
 
-    def _emit(self, event: object) -> None:
-        for obs in self.observers:
+    def _emit(self, event: ActionEvent | PlanEnded) -> None:
+        """Deliver an action or plan-end event to the observers that read its type."""
+        routes = self._routed()
+        readers = routes.action if type(event) is ActionEvent else routes.ended
+        if readers:
+            self._deliver(readers, event)
+
+    @staticmethod
+    def _deliver(readers: tuple[Observer, ...], event: object) -> None:
+        for obs in readers:
             obs.on_event(event)
 
-
     def _emit_action(self, kind: EventKind, action: str, place: int) -> None:
-        if self.observers:
+        readers = self._routed().action
+        if readers:
             sub = action in self.plan.subplans
-            self._emit(ActionEvent(self.step_count, kind, action, place, self.path, subplan=sub))
+            self._deliver(readers, ActionEvent(self.step_count, kind, action, place, self.path, subplan=sub))
 
 
 def failure_handled_places(plan: Plan) -> frozenset[int]:

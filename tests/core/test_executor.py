@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from pnpy.core.executable import ScriptedExecutable, scripted_factory
-from pnpy.core.executor import ActionEvent, Choice, Executor, PlanEnded, TransitionFired
+from pnpy.core.executor import ActionEvent, Choice, Executor, PlanEnded, StepStarted, TransitionFired
 from pnpy.formats.loader import load_plan
 from pnpy.tools.dryrun import dry_run
 from tests.helpers import FIXTURES
@@ -253,3 +253,40 @@ def test_an_exception_while_stopping_is_an_error_event_and_a_log_line(caplog) ->
     assert len(errors) == 1 and errors[0].action == "move" and "motor controller" in (errors[0].reason or "")
     assert any("motor controller does not answer" in r.getMessage() for r in caplog.records)
     assert ex.status == "fail" and ex.outcome == "stopped"
+
+
+class Picky(Recorder):
+    """An observer that reads only some event types (`wants`)."""
+
+    def __init__(self, wants: set[type] | None) -> None:
+        super().__init__()
+        self.wants = wants
+
+
+def test_an_observer_gets_only_the_event_types_it_wants() -> None:
+    plan = load_plan(PNML / "sequence.pnml")
+    ends, actions, everything = Picky({PlanEnded}), Picky({ActionEvent}), Recorder()
+    ex = Executor(plan, scripted_factory({"greet": 2}), observers=[ends, actions, everything])
+    ex.run(20)
+    assert [type(e) for e in ends.events] == [PlanEnded]
+    assert actions.events and {type(e) for e in actions.events} == {ActionEvent}
+    assert {type(e) for e in everything.events} == {StepStarted, TransitionFired, ActionEvent, PlanEnded}
+    assert actions.events == [e for e in everything.events if isinstance(e, ActionEvent)]
+
+
+def test_observers_added_or_changing_their_wants_mid_run_are_routed_again() -> None:
+    plan = load_plan(PNML / "sequence.pnml")
+    quiet = Picky(set())
+    ex = Executor(plan, scripted_factory({"greet": 3, "goto_door": 1}), observers=[quiet])
+    ex.step()
+    assert quiet.events == []
+    late = Recorder()
+    ex.observers.append(late)  # noticed without a call
+    ex.step()
+    assert any(isinstance(e, StepStarted) and e.step == 2 for e in late.events)
+    quiet.wants = {StepStarted}
+    ex.step()
+    assert quiet.events == []  # its new wants are read only after reroute()
+    ex.reroute()
+    ex.step()
+    assert [(type(e), e.step) for e in quiet.events] == [(StepStarted, 4)]

@@ -204,3 +204,24 @@ def test_quick_init_keeps_a_frozen_dataclass():
     with pytest.raises(dataclasses.FrozenInstanceError):
         e.a = 2  # type: ignore[misc]
     assert dataclasses.replace(e, b="z").b == "z" and dataclasses.asdict(e) == {"a": 1, "b": "x", "c": {}}
+
+
+def test_a_hub_without_sinks_reads_no_executor_events_and_a_new_sink_is_routed():
+    from pnpy.core.executor import PlanEnded, StepStarted
+
+    runner = Runner(load_plan(RUN / "one_action.pnml"), Bindings.of({"act": NewStyle}), VirtualClock(dt=0.1))
+    hub, ex = runner.monitors, runner.executor
+    assert hub.wants == frozenset() and hub in ex.observers
+    assert hub not in ex._routed().step + ex._routed().action + ex._routed().ended
+    got: list[Any] = []
+
+    class Ends(SinkBase):
+        wants = frozenset({RunEnded})
+
+        def on_event(self, ev: object) -> None:
+            got.append(type(ev))
+
+    hub.add(Ends())
+    assert {StepStarted, PlanEnded} <= hub.wants and ActionEvent not in hub.wants
+    runner.run(max_seconds=10)
+    assert got[-1] is RunEnded  # the hub now reads the plan's end for its new sink

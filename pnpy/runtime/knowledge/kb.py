@@ -28,7 +28,7 @@ from typing import Any
 
 from pnpy.core.builtin_conditions import ActionClock, Builtin, parse_builtin
 from pnpy.core.clock import Clock, VirtualClock
-from pnpy.core.executor import ConditionsBase
+from pnpy.core.executor import ActionEvent, ConditionsBase
 from pnpy.runtime.knowledge.sources import Source, guard_source
 
 __all__ = ["KnowledgeBase"]
@@ -179,6 +179,9 @@ class KnowledgeBase(ConditionsBase):
         return value
 
     # -- observer: action start times for the built-ins ----------------------------------------
+
+    wants = frozenset({ActionEvent})
+    """As an executor observer the knowledge base reads action events only (`ActionClock`)."""
 
     def on_event(self, event: object) -> None:
         self.actions.on_event(event)

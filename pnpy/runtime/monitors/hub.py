@@ -55,8 +55,17 @@ def _wants_of(sink: Any) -> frozenset[type] | None:
     return None if wants is None else frozenset(wants)
 
 
+_FROM_ACTIONS = frozenset({ActionStarted, ActionEnded, ActionInterrupted, ActionResumed, ActionError, MarkingChanged})
+"""Hub events made from the executor's `ActionEvent`s (marking changes: a sub-plan's start)."""
+
+
 class Monitors:
-    """Executor observer and event hub for monitor sinks (see the module docstring)."""
+    """Executor observer and event hub for monitor sinks (see the module docstring).
+
+    As an observer it reads only the executor events its sinks need (`wants`): with no sinks,
+    none, so a run nobody watches pays nothing for the hub."""
+
+    wants: frozenset[type]
 
     def __init__(self, clock: Clock, sinks: Iterable[Any] = (), meta: dict[str, Any] | None = None) -> None:
         self.clock = clock
@@ -76,6 +85,7 @@ class Monitors:
         self._chosen: dict[str, dict[str, str]] = {}
         self._moved: dict[int, tuple[tuple[tuple[int, ...], ...], list[str], Plan]] = {}
         """Per plan (by id): each transition's touched places, the transitions' ids, the plan."""
+        self.wants = frozenset()
         self._wanted: frozenset[type] = frozenset()
         self._wired = -1
         self._kinds = {
@@ -129,8 +139,22 @@ class Monitors:
         self._want_ended = ActionEnded in wanted
         self._want_interrupted = ActionInterrupted in wanted
         self._want_resumed = ActionResumed in wanted
+        self.wants = self._executor_events(wanted)
+        for ex in self._executors.values():
+            ex.reroute()
 
-    def wants(self, kind: type) -> bool:
+    def _executor_events(self, wanted: set[type]) -> frozenset[type]:
+        """The executor events the hub must read to make the hub events its sinks want."""
+        if not self.sinks:
+            return frozenset()  # nobody listens: the executor makes no events for the hub
+        need: set[type] = {StepStarted, PlanEnded}
+        if wanted & _FROM_ACTIONS:
+            need.add(ActionEvent)
+        if TransitionTaken in wanted or MarkingChanged in wanted:
+            need.add(TransitionFired)
+        return frozenset(need)
+
+    def sink_wants(self, kind: type) -> bool:
         """Whether some sink reads events of type ``kind``."""
         if self._wired != len(self.sinks):
             self._rewire()
