@@ -11,11 +11,13 @@ STAMP  := $(VENV)/.installed
 $(STAMP): pyproject.toml
 	# Graphviz draws plans (pnpy render); installed with apt when missing and we are root.
 	command -v dot >/dev/null || { [ "$$(id -u)" = 0 ] && (apt-get update -qq && apt-get install -y -qq graphviz >/dev/null) || echo "warning: Graphviz (dot) is missing: pnpy render will only write .dot files"; }
+	# Chromium (headless) drives the viewer's page in its tests (tests/viewer); they skip without it.
+	command -v chromium >/dev/null || { [ "$$(id -u)" = 0 ] && (apt-get update -qq && apt-get install -y -qq chromium >/dev/null) || echo "warning: Chromium is missing: the viewer's browser tests will skip"; }
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
 	# The CPU build of torch first: a plain torch requirement would pull a CUDA build.
 	$(PY) -m pip install -q torch==2.13.0
-	$(PY) -m pip install -q -e '.[report,vision,ros,gym,bench,dev]'
+	$(PY) -m pip install -q -e '.[report,vision,ros,gym,bench,view,dev]'
 	touch $(STAMP)
 
 install: $(STAMP)

@@ -8,8 +8,8 @@ functions and under `if TYPE_CHECKING:` too, so a lazily imported optional part 
 climb the layers either. Only the top-level facade `pnpy/__init__.py` may name any layer, and it
 does so by string, lazily.
 
-The core imports no ROS, torch, OpenCV, gymnasium or matplotlib: those sit behind optional
-extras, loaded only when used.
+The core imports no ROS, torch, OpenCV, gymnasium, matplotlib or aiohttp: those sit behind
+optional extras, loaded only when used (aiohttp by pnpy.viewer.server alone, when it serves).
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ LAYERS: list[tuple[str, ...]] = [
     ("pnpy.exec_rules", "pnpy.settings", "pnpy.engagement"),  # execution rules; the defaults; camera engagement
     ("pnpy.formats",),  # plan files: PNML, the YAML language, PNPgen text plans, the loader
     ("pnpy.tools", "pnpy.runtime"),  # analysis, render, dry run; the run loop, actions, knowledge, monitors
-    ("pnpy.learning",),  # MDP, UCBVI, sessions, the episode store
+    ("pnpy.learning", "pnpy.viewer"),  # MDP, UCBVI, sessions, the episode store; the live web viewer
     ("pnpy.report",),  # tables and figures from a store
     ("pnpy.museum", "pnpy.ros"),  # the simulated study; the ROS 2 bridge
     ("pnpy.cli",),  # the pnpy command
@@ -89,6 +89,8 @@ CORE = [
     "pnpy.runtime.knowledge.kb", "pnpy.runtime.monitors", "pnpy.settings", "pnpy.learning", "pnpy.learning.session",
     "pnpy.learning.store", "pnpy.museum.study", "pnpy.museum.sim", "pnpy.report.metrics", "pnpy.engagement",
     "pnpy.ros", "pnpy.cli",
+    "pnpy.viewer", "pnpy.viewer.state", "pnpy.viewer.live", "pnpy.viewer.replay", "pnpy.viewer.drawing",
+    "pnpy.viewer.server", "pnpy.cli.view",
 ]
 
 
@@ -101,7 +103,7 @@ def test_core_and_the_command_line_import_no_heavy_extra() -> None:
         "from pnpy.cli import build_parser; build_parser()\n"
         "from pnpy.formats.loader import load_plan; from pnpy.tools.dryrun import dry_run\n"
         "dry_run(load_plan('plans/museum/tour.yaml#art'), 50)\n"
-        "heavy = sorted(m for m in ('rclpy', 'torch', 'cv2', 'gymnasium', 'matplotlib') if m in sys.modules)\n"
+        "heavy = sorted(m for m in ('rclpy', 'torch', 'cv2', 'gymnasium', 'matplotlib', 'aiohttp') if m in sys.modules)\n"
         "print(','.join(heavy))\n"
     )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, timeout=120)

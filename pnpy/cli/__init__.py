@@ -2,6 +2,7 @@
 
 - `pnpy.cli.plans`: validate, analyze, render, convert, dry-run (plan files, no robot);
 - `pnpy.cli.run`: run (a plan with bound actions, on a wall or virtual clock);
+- `pnpy.cli.view`: view (a JSONL log replayed in a local web page; ``run --view`` for a live run);
 - `pnpy.cli.learn`: learn space|export (the learning layer's state space, the episode store);
 - `pnpy.cli.study`: study, report (the simulated museum deployment, tables and figures);
 - `pnpy.cli.museum`: museum best-fixed (the best fixed policy per tour in the stand-in);
@@ -28,6 +29,7 @@ __all__ = ["COMMAND_MODULES", "build_parser", "main"]
 COMMAND_MODULES = (
     "pnpy.cli.plans",
     "pnpy.cli.run",
+    "pnpy.cli.view",
     "pnpy.cli.learn",
     "pnpy.cli.study",
     "pnpy.cli.museum",

@@ -1,7 +1,11 @@
 """``pnpy run``: run a plan with bound actions, on a wall or virtual clock.
 
     pnpy run PLAN --actions BINDINGS [--rate HZ] [--virtual-clock] [--log FILE.jsonl]
-             [--max-seconds S] [--store FILE.sqlite] [--quiet] [--transitions]
+             [--max-seconds S] [--store FILE.sqlite] [--quiet] [--transitions] [--view [PORT]]
+
+``--view`` serves the live web viewer (docs/viewer.md) on 127.0.0.1:PORT (default 8765) while
+the plan runs; after the run the page keeps showing its end until Ctrl-C, and the exit status is
+the run's.
 
 Exit status: 0 the plan reached a goal; 3 it ended in a fail place, an action failed and the
 plan does not handle it (outcome ``failed``), or it was stopped by ``--max-seconds`` or a
@@ -18,7 +22,9 @@ import sys
 from typing import Any
 
 from pnpy.cli.common import EXIT_INTERRUPTED, EXIT_OK, EXIT_PLAN_FAILED, UsageError
+from pnpy.cli.view import port_number
 from pnpy.settings import POLICIES
+from pnpy.viewer import DEFAULT_HOST, DEFAULT_PORT
 
 __all__ = ["cmd_run", "register"]
 
@@ -56,6 +62,9 @@ def register(subparsers: Any) -> None:
     p.add_argument("--settings", metavar="FILE.yaml", help="settings file: policy, sigma, optimistic, seed")
     p.add_argument("-q", "--quiet", action="store_true", help="print only the result line")
     p.add_argument("--transitions", action="store_true", help="also print every transition fired")
+    p.add_argument("--view", nargs="?", const=DEFAULT_PORT, type=port_number, metavar="PORT",
+                   help=f"serve the live web viewer on 127.0.0.1:PORT (default {DEFAULT_PORT}; 0: any free port)"
+                   " until Ctrl-C after the run")
     p.add_argument("--log-level", default="WARNING", help="Python logging level for actions and conditions (default WARNING)")
     p.set_defaults(func=cmd_run)
 
@@ -115,31 +124,69 @@ def cmd_run(args: argparse.Namespace) -> int:
             raise _usage(f"--store: {exc}") from None
         sinks.append(EpisodeRecorder(store))
 
+    viewer = None
+    if args.view is not None:
+        viewer = _start_viewer(args.view, plan, sinks, store)
     meta = {"clock": "virtual" if args.virtual_clock else "wall", "rate": args.rate}
     runner = Runner(plan, factory, clock, sinks, kb, strict=args.strict, meta=meta)
-    session = _learning_session(args, plan, store, sinks, runner)
     try:
-        result = runner.run(max_seconds=max_seconds, handle_sigint=True)
-    finally:
-        if session is not None:
-            session.end_episode(clock.now())
-        runner.monitors.close()
-        if store is not None:
-            store.close()
+        session = _learning_session(args, plan, store, sinks, runner)
+        try:
+            result = runner.run(max_seconds=max_seconds, handle_sigint=True)
+        finally:
+            if session is not None:
+                session.end_episode(clock.now())
+            runner.monitors.close()
+            if store is not None:
+                store.close()
+        code = _report(result)
+        if viewer is not None and not result.interrupted:
+            from pnpy.cli.view import wait_forever
 
+            print(f"pnpy run: the run ended; the viewer shows its end at {viewer.url} until Ctrl-C", file=sys.stderr, flush=True)
+            wait_forever()
+        return code
+    finally:
+        if viewer is not None:
+            viewer.stop()
+
+
+def _report(result: Any) -> int:
+    """Print how the run ended; its exit status."""
     took = f"step {result.steps}, {result.duration:.2f} s"
     if result.interrupted:
         print(f"interrupted ({took}): running actions were interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
     if result.reached_goal:
-        print(f"goal reached: {result.outcome} ({took})")
+        print(f"goal reached: {result.outcome} ({took})", flush=True)
         return EXIT_OK
     why = ""
     if result.failure is not None:
         action, reason = result.failure
         why = f": {action} failed" + (f" ({reason})" if reason else "") + " and the plan does not handle it"
-    print(f"plan failed: outcome {result.outcome}{why} ({took})")
+    print(f"plan failed: outcome {result.outcome}{why} ({took})", flush=True)
     return EXIT_PLAN_FAILED
+
+
+def _start_viewer(port: int, plan: Any, sinks: list[Any], store: Any) -> Any:
+    """The live viewer's sink (added to ``sinks``) and its server, started (port errors first)."""
+    from pnpy.cli.view import need_aiohttp, start_viewer
+
+    try:
+        need_aiohttp("--view")
+        from pnpy.viewer.live import LiveFeed, LiveSink
+
+        sink = LiveSink()
+        server = start_viewer(LiveFeed(sink), plan, DEFAULT_HOST, port, option="--view")
+    except UsageError:
+        for s in sinks:
+            _close(s)
+        if store is not None:
+            store.close()
+        raise
+    sinks.append(sink)
+    print(f"pnpy run: live viewer at {server.url}", file=sys.stderr, flush=True)
+    return server
 
 
 def _learning_session(args: argparse.Namespace, plan: Any, store: Any, sinks: list[Any], runner: Any) -> Any:

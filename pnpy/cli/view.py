@@ -1,0 +1,108 @@
+"""``pnpy view``: the web viewer on a JSONL log (replay), and the piece ``pnpy run --view`` shares.
+
+    pnpy view LOG.jsonl [--port P] [--host H] [--plan PLAN]
+
+Serves a local page (http://127.0.0.1:8765/ by default; nothing is fetched from outside) that
+replays the log: the plan's drawing with the marking, the running actions, the last events and
+the engagement means, with play/pause and a step slider. It serves until Ctrl-C (exit 0). A
+missing or garbled log, or a plan that does not load, is one ``file:line: message`` line and exit
+1; a port in use is one line and exit 2. Needs the ``view`` extra (aiohttp). See docs/viewer.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import errno
+import sys
+import threading
+from pathlib import Path
+from typing import Any
+
+from pnpy.cli.common import EXIT_OK, UsageError
+from pnpy.viewer import DEFAULT_HOST, DEFAULT_PORT
+
+__all__ = ["cmd_view", "need_aiohttp", "port_number", "register", "start_viewer", "wait_forever"]
+
+
+def port_number(text: str) -> int:
+    """A TCP port, 0 (any free port) to 65535 (ValueError otherwise)."""
+    value = int(text)
+    if not 0 <= value <= 65535:
+        raise ValueError("a port is 0 to 65535")
+    return value
+
+
+def register(subparsers: Any) -> None:
+    """Add the ``view`` sub-command to the ``pnpy`` parser."""
+    p = subparsers.add_parser(
+        "view",
+        help="replay a JSONL event log in a local web page",
+        description="Serve a local web page replaying LOG (a `pnpy run --log` file): the plan's drawing with its "
+        "marking, running actions, last events and engagement, with play/pause and a step slider. "
+        "For a live run: pnpy run PLAN ... --view [PORT].",
+    )
+    p.add_argument("log", metavar="LOG.jsonl")
+    p.add_argument("--port", type=port_number, default=DEFAULT_PORT, metavar="P",
+                   help=f"TCP port (default {DEFAULT_PORT}; 0: any free port)")
+    p.add_argument("--host", default=DEFAULT_HOST, metavar="H",
+                   help="address to bind (default 127.0.0.1: this machine only; the page is read-only)")
+    p.add_argument("--plan", metavar="PLAN", help="the plan file to draw (default: the log's run_started source)")
+    p.set_defaults(func=cmd_view)
+
+
+def need_aiohttp(what: str) -> None:
+    try:
+        import aiohttp  # noqa: F401  (only: is it installed?)
+    except ImportError:
+        raise UsageError(f"{what} needs aiohttp: pip install 'pnpy[view]'") from None
+
+
+def start_viewer(feed: Any, plan: Any, host: str, port: int, option: str = "--port") -> Any:
+    """Start a `pnpy.viewer.server.ViewerServer` for ``feed`` (the plan drawn when given); a port
+    in use or an address that cannot be bound is a `UsageError` naming ``option``."""
+    from pnpy.viewer.drawing import plan_info, plan_svg
+    from pnpy.viewer.server import ViewerServer
+
+    name = getattr(feed, "plan_of", lambda: (None, None))()[1]
+    server = ViewerServer(feed, plan_info(plan, name), plan_svg(plan) if plan is not None else None, host, port)
+    try:
+        return server.start()
+    except OSError as exc:
+        why = "address already in use" if exc.errno == errno.EADDRINUSE else (exc.strerror or str(exc))
+        raise UsageError(f"{option} {port}: cannot serve on {host}:{port}: {why}") from None
+
+
+def cmd_view(args: argparse.Namespace) -> int:
+    """The ``view`` command (see the module docstring)."""
+    need_aiohttp("pnpy view")
+    from pnpy.core.diagnostics import PlanError
+    from pnpy.formats.loader import load_plan
+    from pnpy.viewer.drawing import load_source_plan
+    from pnpy.viewer.replay import ReplayFeed, read_log
+
+    feed = ReplayFeed(read_log(args.log))
+    plan = None
+    if args.plan:
+        plan = load_plan(args.plan)
+    else:
+        source, name = feed.plan_of()
+        if source:
+            try:
+                plan = load_source_plan(source, name, Path(args.log).resolve().parent)
+            except PlanError as exc:
+                print(f"pnpy view: the log's plan is not drawn: {exc} (give it with --plan)", file=sys.stderr)
+    server = start_viewer(feed, plan, args.host, args.port)
+    print(f"pnpy view: replaying {args.log} ({feed.positions} positions) at {server.url} (Ctrl-C to stop)", flush=True)
+    try:
+        wait_forever()
+    finally:
+        server.stop()
+    return EXIT_OK
+
+
+def wait_forever() -> None:
+    """Block until Ctrl-C (returns then, instead of raising)."""
+    try:
+        threading.Event().wait()
+    except KeyboardInterrupt:
+        pass

@@ -1,0 +1,245 @@
+"""A live run, seen by the viewer: the executor side (`LiveSink`) and the server side (`LiveFeed`).
+
+The executor's thread pays for one thing only: appending each event to a bounded
+`collections.deque` (and a counter). `LiveSink` is a monitor sink that reads only the hub's
+`RunStarted` and `RunEnded` (and what sinks publish: `ActionEngagement`, `ActionError`), so the
+hub makes no per-step event for it; on `RunStarted` it also puts a tap among the executor's
+observers, which appends the executor's own bare events (`StepStarted`, `TransitionFired`,
+`ActionEvent`), objects the executor makes anyway. When the deque is full the oldest events are
+dropped and counted (``dropped``).
+
+`LiveFeed` runs on the server's thread: at each tick it drains the deque, names what the bare
+events say (place and transition ids, from the plan), and reads the marking and the running
+actions from the executor itself (a snapshot: a copy of the marking list and of the running
+dict), so a dropped event never leaves a wrong marking on the page.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from typing import Any
+
+from pnpy.core.executor import ActionEvent, Executor, StepStarted, SubPlanExecutable, TransitionFired
+from pnpy.core.states import EventKind
+from pnpy.runtime.monitors.events import ActionEngagement, ActionError, RunEnded, RunEvent, RunStarted, to_dict
+from pnpy.runtime.monitors.hub import Monitors
+from pnpy.runtime.monitors.sink import SinkBase
+from pnpy.viewer.state import ViewState
+
+__all__ = ["LiveFeed", "LiveSink"]
+
+_KINDS = {
+    EventKind.START: ("action_started", None),
+    EventKind.RESUME: ("action_resumed", None),
+    EventKind.END: ("action_ended", "ended"),
+    EventKind.FAIL: ("action_ended", "failed"),
+    EventKind.RELEASE: ("action_ended", "released"),
+    EventKind.INTERRUPT: ("action_interrupted", None),
+}
+"""Bare action events -> (the log's event name, status); ERROR comes as the hub's `ActionError`."""
+
+
+class _Tap:
+    """The executor observer: appends the executor's bare events to the sink's deque."""
+
+    __slots__ = ("sink",)
+
+    def __init__(self, sink: LiveSink) -> None:
+        self.sink = sink
+
+    def on_event(self, event: object) -> None:
+        sink = self.sink
+        sink.queue.append(event)
+        sink.received += 1
+
+
+class LiveSink(SinkBase):
+    """The viewer's monitor sink (see the module docstring); ``maxlen`` bounds the deque."""
+
+    wants = frozenset({RunStarted, RunEnded})
+
+    def __init__(self, maxlen: int = 2048) -> None:
+        self.queue: deque[object] = deque(maxlen=maxlen)
+        self.received = 0
+        """Events appended so far (the executor's thread writes it, the server's reads it)."""
+        self.taken = 0
+        """Events the feed took out of the deque."""
+        self.hub: Monitors | None = None
+        self.closed = False
+        self._tap = _Tap(self)
+        self._tapped: Executor | None = None
+
+    @property
+    def executor(self) -> Executor | None:
+        """The root executor of the run being watched (None before the first run starts)."""
+        return self._tapped
+
+    @property
+    def dropped(self) -> int:
+        """Events the deque dropped because the feed had not taken them yet (exact once the run ended)."""
+        return max(0, self.received - self.taken - len(self.queue))
+
+    def bind(self, hub: Monitors) -> None:
+        self.hub = hub
+
+    def on_event(self, event: Any) -> None:
+        if type(event) is RunStarted:
+            self._attach()
+        self.queue.append(event)
+        self.received += 1
+
+    def _attach(self) -> None:
+        ex = self.hub.executor if self.hub is not None else None
+        if ex is not None and self._tap not in ex.observers:
+            self._detach()
+            ex.observers.append(self._tap)  # sub-plan executors made from now on copy the list
+            self._tapped = ex
+
+    def _detach(self) -> None:
+        if self._tapped is not None and self._tap in self._tapped.observers:
+            self._tapped.observers.remove(self._tap)
+
+    def drain(self, limit: int | None = None) -> list[object]:
+        """Take the events appended so far, oldest first (at most ``limit``; default the deque's size)."""
+        queue, out = self.queue, []
+        n = limit if limit is not None else (queue.maxlen or len(queue))
+        try:
+            for _ in range(n):
+                out.append(queue.popleft())
+        except IndexError:
+            pass
+        self.taken += len(out)
+        return out
+
+    def now(self) -> float | None:
+        """The run's clock time (None before a hub is bound)."""
+        return self.hub.clock.now() if self.hub is not None else None
+
+    def close(self) -> None:
+        self.closed = True
+        self._detach()
+
+
+class LiveFeed:
+    """Frames of a live run for the server (see the module docstring); call ``poll`` on one thread only."""
+
+    mode = "live"
+
+    def __init__(self, sink: LiveSink, history: int = 40) -> None:
+        self.sink = sink
+        self.state = ViewState(history)
+        self._since: dict[tuple[str, int], tuple[int, float | None]] = {}
+        self._executors: dict[str, Executor] = {}
+        self._anchors: tuple[tuple[int, float], tuple[int, float]] = ((1, 0.0), (1, 0.0))
+        """(step, clock time) at the last two polls: the times of steps in between are interpolated."""
+
+    def time_of(self, step: int, now: float | None) -> float | None:
+        """The clock time of ``step``, estimated from the anchors (``now`` for a step after them)."""
+        (s0, t0), (s1, t1) = self._anchors
+        if step >= s1 or s1 <= s0:
+            return now if step >= s1 else t0
+        if step <= s0:
+            return t0
+        return t0 + (step - s0) * (t1 - t0) / (s1 - s0)
+
+    def watch(self, sink: LiveSink) -> None:
+        """Follow another sink (a new run) from now on."""
+        self.sink = sink
+        self.state.reset()
+        self._since.clear()
+        self._executors.clear()
+
+    def poll(self) -> dict[str, Any]:
+        """Take the sink's new events and the executor's snapshot; the page's frame."""
+        sink = self.sink
+        ex = sink.executor
+        now = sink.now()
+        if ex is not None and now is not None:
+            # the clock now is the time of the step to come: events of earlier steps get times between
+            # this anchor and the last one (the executor's bare events carry steps, not times)
+            self._anchors = (self._anchors[1], (ex.step_count + 1, now))
+        for event in sink.drain():
+            self._apply(event, now)
+        ex = sink.executor
+        if ex is not None:
+            self._snapshot(ex, now)
+        frame = self.state.frame(now if self.state.result is None else self.state.t)
+        frame["mode"] = self.mode
+        frame["dropped"] = sink.dropped
+        return frame
+
+    # -- events ---------------------------------------------------------------------------------
+
+    def _apply(self, event: object, now: float | None) -> None:
+        state = self.state
+        kind = type(event)
+        if kind is StepStarted:
+            return  # the step is read from the executor
+        if kind is TransitionFired:
+            assert isinstance(event, TransitionFired)
+            ex = self._executors.get(event.plan)
+            if ex is not None and ex.path == state.plan:
+                tid = ex.plan.transitions[event.transition].id
+                state.fired.append((tid, event.step))
+                if event.chosen_by:
+                    state.apply({"event": "transition_taken", "step": event.step, "plan": event.plan, "transition": tid,
+                                 "label": ex.plan.transitions[event.transition].name, "chosen_by": event.chosen_by})
+            return
+        if kind is ActionEvent:
+            assert isinstance(event, ActionEvent)
+            found = _KINDS.get(event.kind)
+            if found is not None:
+                name, status = found
+                ex = self._executors.get(event.plan)
+                places = ex.plan.places if ex is not None else ()
+                place = places[event.place].id if 0 <= event.place < len(places) else str(event.place)
+                state.apply({"event": name, "t": self.time_of(event.step, now), "step": event.step, "plan": event.plan,
+                             "action": event.action, "place": place, "status": status, "subplan": event.subplan})
+            return
+        if isinstance(event, RunEvent):
+            if kind is RunStarted:
+                assert isinstance(event, RunStarted)
+                last = self._anchors[1]
+                self._anchors = ((1, event.t), last if last[1] >= event.t else (1, event.t))
+                self._since.clear()
+                ex = self.sink.executor
+                self._executors = {ex.path: ex} if ex is not None else {}
+            if kind in (RunStarted, RunEnded, ActionEngagement, ActionError):
+                state.apply(to_dict(event))
+
+    # -- the executor's snapshot ----------------------------------------------------------------
+
+    def _snapshot(self, root: Executor, now: float | None) -> None:
+        state = self.state
+        places = root.plan.places
+        marking = list(root.marking)  # one C-level copy: a consistent list
+        state.marking = {places[i].id: n for i, n in enumerate(marking) if n}
+        state.step = max(state.step, root.step_count)
+        if state.result is not None:
+            state.running.clear()
+            return
+        running: dict[tuple[str, str], dict[str, Any]] = {}
+        since: dict[tuple[str, int], tuple[int, float | None]] = {}
+        stack = [root]
+        while stack:
+            ex = stack.pop()
+            self._executors[ex.path] = ex
+            try:
+                items = list(ex.running.items())  # one C-level copy
+            except RuntimeError:  # changed size while copied (not expected under the GIL): next tick
+                continue
+            for place, inst in items:
+                key = (ex.path, place)
+                seen = self._since.get(key)
+                started = getattr(inst, "started_at", None)
+                if seen is not None and seen[0] == id(inst):
+                    start = seen[1]
+                else:
+                    start = started if isinstance(started, float) else now
+                since[key] = (id(inst), start)
+                pid = ex.plan.places[place].id if 0 <= place < len(ex.plan.places) else str(place)
+                running[(ex.path, pid)] = {"plan": ex.path, "place": pid, "action": getattr(inst, "name", "?"), "since": start}
+                if isinstance(inst, SubPlanExecutable):
+                    stack.append(inst.child)
+        self._since = since
+        state.running = running

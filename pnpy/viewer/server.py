@@ -1,0 +1,276 @@
+"""The viewer's web server: aiohttp on its own thread and event loop, read-only, loopback by default.
+
+Routes (all GET): ``/`` the page, ``/static/<file>`` its script and style (package data),
+``/api/plan`` what the page knows of the plan (`pnpy.viewer.drawing.plan_info`, the mode, the
+replay's positions), ``/plan.svg`` the drawing, ``/api/frame?at=K`` one frame (a replay's
+position K; a live run's latest), ``/api/stream`` the live frames as server-sent events, and
+``/api/stats`` the counters (clients, frames sent and dropped, events the sink dropped).
+
+Live: every ``interval`` seconds the server's loop polls the feed (`LiveFeed.poll`: draining the
+sink, reading the executor's snapshot), serialises the frame once, and offers it to every
+client's bounded queue; a client whose queue is full (a stalled or slow browser) loses its
+oldest frame, counted in ``frames_dropped``. The executor never waits on a browser.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import threading
+from importlib import resources
+from typing import TYPE_CHECKING, Any
+
+from pnpy.viewer import DEFAULT_HOST, DEFAULT_PORT
+
+if TYPE_CHECKING:
+    from aiohttp import web
+
+__all__ = ["DEFAULT_HOST", "DEFAULT_PORT", "ViewerServer"]
+
+STATIC_FILES = {"index.html": "text/html", "viewer.js": "text/javascript", "viewer.css": "text/css"}
+"""The files of pnpy/viewer/static the server hands out (nothing else is served)."""
+
+
+def static_text(name: str) -> str:
+    """A file of the page (pnpy/viewer/static), read from the installed package."""
+    return resources.files("pnpy.viewer").joinpath("static").joinpath(name).read_text(encoding="utf-8")
+
+
+def _dumps(frame: dict[str, Any]) -> str:
+    return json.dumps(frame, separators=(",", ":"), default=str)
+
+
+class ViewerServer:
+    """Serves one feed (see the module docstring); ``start()`` binds (OSError: port in use), ``stop()`` ends."""
+
+    def __init__(
+        self,
+        feed: Any,
+        # a `pnpy.viewer.live.LiveFeed` (mode "live": poll()) or `pnpy.viewer.replay.ReplayFeed` ("replay": frame_at)
+        info: dict[str, Any],
+        svg: str | None,
+        host: str = DEFAULT_HOST,
+        port: int = DEFAULT_PORT,
+        interval: float = 0.1,
+        client_queue: int = 4,
+    ) -> None:
+        self.feed = feed
+        self.info = {**info, "mode": feed.mode, "svg": svg is not None}
+        if feed.mode == "replay":
+            self.info.update(positions=feed.positions, steps=list(feed.steps))
+        self.svg = svg
+        self.host = host
+        self.port = port
+        self.interval = interval
+        self.client_queue = client_queue
+        self.frames_sent = 0
+        self.frames_dropped = 0
+        self.seq = 0
+        self._clients: set[asyncio.Queue[str | None]] = set()
+        self._last: str | None = None
+        self._loop: asyncio.AbstractEventLoop | None = None
+        self._thread: threading.Thread | None = None
+        self._ready = threading.Event()
+        self._error: BaseException | None = None
+        self._runner: web.AppRunner | None = None
+        self._ticker: asyncio.Task[None] | None = None
+        self._statics = {name: static_text(name) for name in STATIC_FILES}
+
+    @property
+    def url(self) -> str:
+        host = f"[{self.host}]" if ":" in self.host else self.host
+        return f"http://{host}:{self.port}/"
+
+    @property
+    def clients(self) -> int:
+        return len(self._clients)
+
+    # -- life -------------------------------------------------------------------------------------
+
+    def start(self) -> ViewerServer:
+        """Bind and serve on a thread of its own; raises what binding raised (OSError: the port is taken)."""
+        self._thread = threading.Thread(target=self._main, name="pnpy-viewer", daemon=True)
+        self._thread.start()
+        self._ready.wait()
+        if self._error is not None:
+            self._thread.join()
+            raise self._error
+        return self
+
+    def stop(self, timeout: float = 5.0) -> None:
+        """Close every stream and the server, and end its thread."""
+        loop, thread = self._loop, self._thread
+        if loop is None or thread is None or not thread.is_alive():
+            return
+        try:
+            asyncio.run_coroutine_threadsafe(self._shutdown(), loop).result(timeout)
+        finally:
+            loop.call_soon_threadsafe(loop.stop)
+            thread.join(timeout)
+
+    def __enter__(self) -> ViewerServer:
+        return self.start()
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()
+
+    def _main(self) -> None:
+        loop = asyncio.new_event_loop()
+        self._loop = loop
+        asyncio.set_event_loop(loop)
+        try:
+            loop.run_until_complete(self._serve())
+        except BaseException as exc:  # reported to start(), which re-raises it on the caller's thread
+            self._error = exc
+            self._ready.set()
+            loop.close()
+            return
+        self._ready.set()
+        try:
+            loop.run_forever()
+        finally:
+            loop.close()
+
+    async def _serve(self) -> None:
+        from aiohttp import web
+
+        app = web.Application()
+        app.router.add_get("/", self._page)
+        app.router.add_get("/static/{name}", self._static)
+        app.router.add_get("/api/plan", self._plan)
+        app.router.add_get("/plan.svg", self._svg)
+        app.router.add_get("/api/frame", self._frame)
+        app.router.add_get("/api/stream", self._stream)
+        app.router.add_get("/api/stats", self._stats)
+        runner = web.AppRunner(app, shutdown_timeout=0.5, access_log=None)
+        await runner.setup()
+        site = web.TCPSite(runner, self.host, self.port, shutdown_timeout=0.5)
+        try:
+            await site.start()
+        except BaseException:
+            await runner.cleanup()
+            raise
+        self._runner = runner
+        if self.port == 0 and runner.addresses:
+            self.port = int(runner.addresses[0][1])  # the port the system picked
+        if self.feed.mode == "live":
+            self._ticker = asyncio.get_running_loop().create_task(self._tick())
+
+    async def _shutdown(self) -> None:
+        if self._ticker is not None:
+            self._ticker.cancel()
+        self.publish_now()
+        for queue in list(self._clients):
+            _offer(queue, None)
+        if self._runner is not None:
+            await self._runner.cleanup()
+
+    # -- live frames ------------------------------------------------------------------------------
+
+    async def _tick(self) -> None:
+        while True:
+            self.publish_now()
+            await asyncio.sleep(self.interval)
+
+    def publish_now(self) -> None:
+        """Poll the live feed once and offer the frame to every client (on the server's loop)."""
+        if self.feed.mode != "live":
+            return
+        frame = self.feed.poll()
+        frame["frames_dropped"] = self.frames_dropped
+        text = _dumps(frame)
+        if text == self._last:
+            return
+        self._last = text
+        self.seq += 1
+        for queue in self._clients:
+            if _offer(queue, text):
+                self.frames_dropped += 1
+
+    # -- handlers ---------------------------------------------------------------------------------
+
+    async def _page(self, request: web.Request) -> web.StreamResponse:
+        return self._text("index.html")
+
+    async def _static(self, request: web.Request) -> web.StreamResponse:
+        from aiohttp import web
+
+        name = request.match_info["name"]
+        if name not in STATIC_FILES:
+            raise web.HTTPNotFound()
+        return self._text(name)
+
+    def _text(self, name: str) -> web.Response:
+        from aiohttp import web
+
+        return web.Response(text=self._statics[name], content_type=STATIC_FILES[name], headers={"Cache-Control": "no-cache"})
+
+    async def _plan(self, request: web.Request) -> web.StreamResponse:
+        from aiohttp import web
+
+        return web.json_response(self.info)
+
+    async def _svg(self, request: web.Request) -> web.StreamResponse:
+        from aiohttp import web
+
+        if self.svg is None:
+            raise web.HTTPNotFound(text="no drawing: Graphviz (dot) is missing or the plan was not found")
+        return web.Response(text=self.svg, content_type="image/svg+xml")
+
+    async def _frame(self, request: web.Request) -> web.StreamResponse:
+        from aiohttp import web
+
+        if self.feed.mode == "replay":
+            try:
+                at = int(request.query.get("at", "0"))
+            except ValueError:
+                raise web.HTTPBadRequest(text="at must be an integer") from None
+            return web.Response(text=_dumps(self.feed.frame_at(at)), content_type="application/json")
+        if self._last is None:
+            self.publish_now()
+        return web.Response(text=self._last or "{}", content_type="application/json")
+
+    async def _stats(self, request: web.Request) -> web.StreamResponse:
+        from aiohttp import web
+
+        sink = getattr(self.feed, "sink", None)
+        return web.json_response(
+            {"clients": self.clients, "frames_sent": self.frames_sent, "frames_dropped": self.frames_dropped,
+             "events_dropped": sink.dropped if sink is not None else 0, "seq": self.seq}
+        )
+
+    async def _stream(self, request: web.Request) -> web.StreamResponse:
+        from aiohttp import web
+
+        if self.feed.mode != "live":
+            raise web.HTTPNotFound(text="a replay has no stream: GET /api/frame?at=K")
+        response = web.StreamResponse(headers={"Content-Type": "text/event-stream", "Cache-Control": "no-cache"})
+        await response.prepare(request)
+        queue: asyncio.Queue[str | None] = asyncio.Queue(self.client_queue)
+        if self._last is not None:
+            queue.put_nowait(self._last)
+        self._clients.add(queue)
+        try:
+            while True:
+                text = await queue.get()
+                if text is None:
+                    break
+                await response.write(f"data: {text}\n\n".encode())
+                self.frames_sent += 1
+        except (ConnectionResetError, ConnectionError):
+            pass  # the browser went away
+        finally:
+            self._clients.discard(queue)
+        return response
+
+
+def _offer(queue: asyncio.Queue[str | None], item: str | None) -> bool:
+    """Put ``item``, dropping the oldest one if the queue is full; whether one was dropped."""
+    dropped = False
+    while True:
+        try:
+            queue.put_nowait(item)
+            return dropped
+        except asyncio.QueueFull:
+            queue.get_nowait()
+            dropped = True

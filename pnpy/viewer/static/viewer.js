@@ -1,0 +1,218 @@
+// pnpy view: draws the frames the server sends (live: server-sent events; replay: /api/frame?at=K).
+// The state of the page is window.pnpyView (the plan, the last frame, how many frames were drawn).
+"use strict";
+
+const SVG_NS = "http://www.w3.org/2000/svg";
+const view = { info: null, frame: null, frames: 0, nodes: {}, places: {}, transitions: {}, firedStep: -1,
+               playing: false, timer: null };
+window.pnpyView = view;
+
+function $(id) { return document.getElementById(id); }
+
+function el(tag, attrs, text) {
+  const e = document.createElement(tag);
+  for (const [k, v] of Object.entries(attrs || {})) e.setAttribute(k, v);
+  if (text !== undefined) e.textContent = text;
+  return e;
+}
+
+function svgEl(tag, attrs, text) {
+  const e = document.createElementNS(SVG_NS, tag);
+  for (const [k, v] of Object.entries(attrs || {})) e.setAttribute(k, v);
+  if (text !== undefined) e.textContent = text;
+  return e;
+}
+
+function seconds(x) { return x === null || x === undefined ? "–" : x.toFixed(1); }
+
+function tokensText(n) { return n <= 3 ? "\u25cf".repeat(n) : String(n); }
+
+// -- the drawing ------------------------------------------------------------------------------
+
+async function loadPlan() {
+  const info = await (await fetch("/api/plan")).json();
+  view.info = info;
+  $("plan-name").textContent = info.plan ? info.plan + (info.source ? " (" + info.source + ")" : "") : "";
+  $("mode").textContent = info.mode;
+  for (const p of info.places) view.places[p.node] = p;
+  for (const t of info.transitions) view.transitions[t.node] = t;
+  const net = $("net");
+  if (info.svg) {
+    net.innerHTML = await (await fetch("/plan.svg")).text();
+    for (const g of net.querySelectorAll("g.node")) {
+      const title = g.querySelector("title");
+      const name = title ? title.textContent.trim() : "";
+      const item = view.places[name] || view.transitions[name];
+      if (!item) continue;
+      g.dataset.id = item.id;
+      g.dataset.kind = view.places[name] ? "place" : "transition";
+      view.nodes[g.dataset.kind + ":" + item.id] = g;
+    }
+  } else {
+    net.innerHTML = "";
+    net.appendChild(el("p", { class: "note" }, "No drawing (Graphviz's dot is missing, or the log's plan file was not found): " +
+                                               "the marking is listed below."));
+    net.appendChild(el("ul", { id: "marking-list" }));
+  }
+}
+
+function nodeLabel(g, cls, text) {
+  let label = g.querySelector("text." + cls);
+  if (text === null) { if (label) label.remove(); return; }
+  if (!label) {
+    const shape = g.querySelector("ellipse");
+    if (!shape) return;
+    const cx = parseFloat(shape.getAttribute("cx")), cy = parseFloat(shape.getAttribute("cy"));
+    const ry = parseFloat(shape.getAttribute("ry"));
+    const dy = cls === "tokens" ? -ry - 3 : ry + 12;
+    label = svgEl("text", { class: cls, x: cx, y: cy + dy, "text-anchor": "middle" });
+    g.appendChild(label);
+  }
+  label.textContent = text;
+}
+
+function drawNet(frame) {
+  const marking = frame.marking || {};
+  const active = {};
+  for (const r of frame.running || []) if (r.plan === frame.plan) active[r.place] = r;
+  for (const p of view.info.places) {
+    const g = view.nodes["place:" + p.id];
+    if (!g) continue;
+    const n = marking[p.id] || 0;
+    g.classList.toggle("marked", n > 0);
+    nodeLabel(g, "tokens", n > 0 ? tokensText(n) : null);
+    const r = active[p.id];
+    g.classList.toggle("active", !!r);
+    nodeLabel(g, "active-label", r ? r.action + " " + seconds(r.elapsed) + " s" : null);
+  }
+  const list = $("marking-list");
+  if (list) {
+    list.replaceChildren(...Object.entries(marking).map(([id, n]) => el("li", { "data-place": id }, id + ": " + n)));
+  }
+  // transitions fired since the last frame drawn flash and fade out (replay: the step shown)
+  const fired = frame.fired || [];
+  const since = frame.mode === "replay" ? frame.step - 1 : view.firedStep;
+  for (const [tid, step] of fired) {
+    if (step <= since) continue;
+    const g = view.nodes["transition:" + tid];
+    if (!g) continue;
+    g.classList.remove("fired");
+    void g.getBoundingClientRect();  // restart the animation
+    g.classList.add("fired");
+  }
+  if (fired.length) view.firedStep = Math.max(view.firedStep, ...fired.map((f) => f[1]));
+}
+
+// -- the panels -------------------------------------------------------------------------------
+
+function drawRunning(frame) {
+  const items = (frame.running || []).map((r) =>
+    el("li", { "data-action": r.action, "data-place": r.place },
+       r.action + " (" + (r.plan !== frame.plan ? r.plan + ": " : "") + r.place + ") " + seconds(r.elapsed) + " s"));
+  if (!items.length) items.push(el("li", { class: "none" }, frame.result ? "none: the run ended" : "none"));
+  $("running").replaceChildren(...items);
+}
+
+function drawEvents(frame) {
+  $("events").replaceChildren(...(frame.events || []).map((e) => {
+    const li = el("li", { class: e.kind, "data-kind": e.kind });
+    li.appendChild(el("span", { class: "kind" }, e.kind));
+    li.appendChild(document.createTextNode(" " + e.text + " (step " + e.step + (e.t !== null ? ", " + seconds(e.t) + " s" : "") + ")"));
+    return li;
+  }));
+}
+
+function drawEngagement(frame) {
+  const chart = $("engagement");
+  const W = 320, H = 140, left = 44;
+  const records = frame.engagement || [];
+  const parts = [];
+  const y = (v) => H - v * H;
+  for (const [level, [lo, hi]] of Object.entries(view.info.levels)) {
+    parts.push(svgEl("rect", { class: "band-" + level, x: 0, y: y(hi), width: W, height: y(lo) - y(hi) }));
+    parts.push(svgEl("text", { class: "band-label", x: 2, y: y(hi) + 10 }, level));
+  }
+  const known = records.filter((r) => r.mean !== null && r.mean !== undefined);
+  if (known.length) {
+    const t0 = Math.min(...known.map((r) => r.started_at));
+    const t1 = Math.max(...known.map((r) => r.ended_at), t0 + 1e-9);
+    const x = (t) => left + (W - left - 4) * (t - t0) / (t1 - t0);
+    for (const r of known) {
+      parts.push(svgEl("line", { class: "mean-line", x1: x(r.started_at), x2: Math.max(x(r.ended_at), x(r.started_at) + 2),
+                                 y1: y(r.mean), y2: y(r.mean) }));
+      parts.push(svgEl("circle", { class: "mean-dot", cx: x(r.ended_at), cy: y(r.mean), r: 2.5 },));
+    }
+  }
+  chart.replaceChildren(...parts);
+  const rows = records.slice(-12).reverse().map((r) => {
+    const tr = el("tr", { "data-action": r.action });
+    tr.appendChild(el("td", {}, r.action));
+    tr.appendChild(el("td", {}, r.mean === null || r.mean === undefined ? "–" : r.mean.toFixed(2)));
+    tr.appendChild(el("td", {}, r.level || "no sample"));
+    return tr;
+  });
+  if (!rows.length) rows.push(el("tr", {}, "no ActionEngagement event yet"));
+  $("means").querySelector("tbody").replaceChildren(...rows);
+}
+
+function draw(frame) {
+  view.frame = frame;
+  view.frames += 1;
+  $("step").textContent = frame.step;
+  $("clock").textContent = seconds(frame.t);
+  const result = $("result");
+  result.textContent = frame.result ? frame.result.result + ": " + frame.result.outcome : "";
+  result.className = frame.result ? frame.result.result : "";
+  const dropped = (frame.dropped || 0) + (frame.frames_dropped || 0);
+  $("dropped").textContent = dropped ? "· dropped: " + (frame.dropped || 0) + " events, " + (frame.frames_dropped || 0) + " frames" : "";
+  drawNet(frame);
+  drawRunning(frame);
+  drawEvents(frame);
+  drawEngagement(frame);
+  if (frame.mode === "replay") {
+    $("slider").value = frame.position;
+    $("position").textContent = "position " + (frame.position + 1) + " of " + frame.positions + ", step " + frame.step;
+  }
+}
+
+// -- sources ----------------------------------------------------------------------------------
+
+function live() {
+  const stream = new EventSource("/api/stream");
+  stream.onmessage = (msg) => draw(JSON.parse(msg.data));
+  stream.onerror = () => { $("mode").textContent = "live (disconnected: the run or the server ended)"; };
+}
+
+async function seek(position) {
+  const frame = await (await fetch("/api/frame?at=" + position)).json();
+  draw(frame);
+}
+
+function setPlaying(on) {
+  view.playing = on;
+  $("play").textContent = on ? "Pause" : "Play";
+  if (view.timer) { clearTimeout(view.timer); view.timer = null; }
+  if (on) tick();
+}
+
+async function tick() {
+  if (!view.playing) return;
+  const at = view.frame ? view.frame.position + 1 : 0;
+  if (at >= view.info.positions) { setPlaying(false); return; }
+  await seek(at);
+  if (view.playing) view.timer = setTimeout(tick, 200);
+}
+
+function replay() {
+  $("replay").hidden = false;
+  const slider = $("slider");
+  slider.max = String(view.info.positions - 1);
+  slider.addEventListener("input", () => { setPlaying(false); seek(parseInt(slider.value, 10)); });
+  $("play").addEventListener("click", () => {
+    if (!view.playing && view.frame && view.frame.position >= view.info.positions - 1) seek(0).then(() => setPlaying(true));
+    else setPlaying(!view.playing);
+  });
+  seek(0);
+}
+
+loadPlan().then(() => (view.info.mode === "replay" ? replay() : live()));
