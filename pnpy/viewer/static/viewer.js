@@ -39,6 +39,7 @@ async function loadPlan() {
   const net = $("net");
   if (info.svg) {
     net.innerHTML = await (await fetch("/plan.svg")).text();
+    widen(net.querySelector("svg"), 26);
     for (const g of net.querySelectorAll("g.node")) {
       const title = g.querySelector("title");
       const name = title ? title.textContent.trim() : "";
@@ -56,6 +57,14 @@ async function loadPlan() {
   }
 }
 
+// room above and below the drawing for the token counts and the action labels the page adds
+function widen(svg, margin) {
+  const box = (svg.getAttribute("viewBox") || "").split(/[\s,]+/).map(parseFloat);
+  if (box.length !== 4 || box.some(isNaN)) return;
+  svg.setAttribute("viewBox", [box[0], box[1] - margin, box[2], box[3] + 2 * margin].join(" "));
+  svg.setAttribute("height", (box[3] + 2 * margin) + "pt");
+}
+
 function nodeLabel(g, cls, text) {
   let label = g.querySelector("text." + cls);
   if (text === null) { if (label) label.remove(); return; }
@@ -64,7 +73,7 @@ function nodeLabel(g, cls, text) {
     if (!shape) return;
     const cx = parseFloat(shape.getAttribute("cx")), cy = parseFloat(shape.getAttribute("cy"));
     const ry = parseFloat(shape.getAttribute("ry"));
-    const dy = cls === "tokens" ? -ry - 3 : ry + 12;
+    const dy = cls === "tokens" ? -ry - 5 : ry + 12;
     label = svgEl("text", { class: cls, x: cx, y: cy + dy, "text-anchor": "middle" });
     g.appendChild(label);
   }
@@ -200,7 +209,8 @@ async function tick() {
   const at = view.frame ? view.frame.position + 1 : 0;
   if (at >= view.info.positions) { setPlaying(false); return; }
   await seek(at);
-  if (view.playing) view.timer = setTimeout(tick, 200);
+  if (at >= view.info.positions - 1) setPlaying(false);  // the end of the log
+  else if (view.playing) view.timer = setTimeout(tick, 200);
 }
 
 function replay() {
