@@ -226,8 +226,7 @@ class ViewerServer:
             except ValueError:
                 raise web.HTTPBadRequest(text="at must be an integer") from None
             return web.Response(text=_dumps(self.feed.frame_at(at)), content_type="application/json")
-        if self._last is None:
-            self.publish_now()
+        self.publish_now()  # the latest state, not the last tick's
         return web.Response(text=self._last or "{}", content_type="application/json")
 
     async def _stats(self, request: web.Request) -> web.StreamResponse:

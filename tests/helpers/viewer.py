@@ -16,7 +16,7 @@ from pnpy.core.plan import Plan, PlanBuilder
 from pnpy.runtime.actions import Action, Bindings, Param
 from pnpy.runtime.runner import Runner
 
-__all__ = ["ScriptedRun", "Steps", "two_actions"]
+__all__ = ["ScriptedRun", "Steps", "ring", "two_actions"]
 
 
 class Steps(Action):
@@ -78,3 +78,21 @@ class ScriptedRun:
 
     def close(self) -> None:
         self.runner.monitors.close()
+
+
+def ring(n: int = 6) -> Plan:
+    """init -> r0 -> r1 -> ... -> r(n-1) -> r0 ...: actions of one step each, in a ring (it never ends)."""
+    b = PlanBuilder(f"ring{n}", "<viewer test>")
+    loc = Location("<viewer test>")
+    b.add_place("init", "init", 1, loc)
+    for i in range(n):
+        b.add_place(f"p{i}", f"r{i}_1.exec", 0, loc)
+    b.add_transition("t_init", "r0_1.start", loc)
+    b.add_arc("init", "t_init", 1, loc)
+    b.add_arc("t_init", "p0", 1, loc)
+    for i in range(n):
+        j = (i + 1) % n
+        b.add_transition(f"t{i}", f"r{i}_1.end r{j}_1.start", loc)
+        b.add_arc(f"p{i}", f"t{i}", 1, loc)
+        b.add_arc(f"t{i}", f"p{j}", 1, loc)
+    return b.build()
