@@ -16,7 +16,11 @@ load on the machine disturbs less; ratios, never asserts -- timings depend on th
    (each is RUNNING for one tick, then SUCCESS: the same cadence as the plan), and (b) the whole
    sequence in one tick (100 `Success` behaviours), per tick and per behaviour;
 3. the overhead of the JSONL event log and of the engagement monitor (one sample per step) on
-   the bound-action run (goal: under 30%);
+   the bound-action run (goal: under 30%), and of the live web viewer: its sink attached, its
+   server running and one client (another process) reading its stream (goal: under 10%; the
+   server's thread is in this process, so its CPU time is counted too; needs aiohttp). The viewer
+   polls at 10 Hz, so its runs are long (20 times the steps, each run spanning many polls, fewer
+   repeats) and compared with bare runs of the same length, taking turns with them;
 4. a table of every mode's cost per step, its ratio to py_trees' one-behaviour tick (goal: at
    most 1) and, for the runs with monitors, their overhead.
 """
@@ -172,6 +176,47 @@ def interleaved(repeat: int, cases: dict[str, Callable[[], float]]) -> dict[str,
     return best
 
 
+class LiveView:
+    """The viewer's server with one stream reader in another process, fed a new sink per run."""
+
+    READER = (
+        "import sys, urllib.request\n"
+        "r = urllib.request.urlopen(sys.argv[1])\n"
+        "while r.read1(65536): pass\n"
+    )
+
+    def __init__(self) -> None:
+        import subprocess
+
+        from pnpy.viewer.drawing import plan_info
+        from pnpy.viewer.live import LiveFeed, LiveSink
+        from pnpy.viewer.server import ViewerServer
+
+        self.sink_class = LiveSink
+        self.events_dropped = 0
+        self.feed = LiveFeed(LiveSink())
+        self.server = ViewerServer(self.feed, plan_info(None), None, port=0).start()
+        self.reader = subprocess.Popen([sys.executable, "-c", self.READER, self.server.url + "api/stream"])
+        deadline = time.monotonic() + 30
+        while self.server.clients == 0 and time.monotonic() < deadline:
+            time.sleep(0.01)
+
+    def sinks(self) -> list[Any]:
+        self.events_dropped += self.feed.sink.dropped
+        sink = self.sink_class()
+        self.feed.watch(sink)
+        return [sink]
+
+    def close(self) -> tuple[int, int, int]:
+        """Stop; (frames sent, frames dropped, events the sinks dropped)."""
+        self.events_dropped += self.feed.sink.dropped
+        sent, dropped = self.server.frames_sent, self.server.frames_dropped
+        self.server.stop()
+        self.reader.terminate()
+        self.reader.wait(10)
+        return sent, dropped, self.events_dropped
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="fewer steps and repeats (a smoke run)")
@@ -207,6 +252,21 @@ def main(argv: list[str] | None = None) -> int:
             "hold+eng": lambda: bound_step(hold, steps, engagement, Hold),
             "hold+both": lambda: bound_step(hold, steps, both, Hold),
         }
+        view_cases: dict[str, Callable[[], float]] = {}
+        try:
+            import aiohttp  # noqa: F401  (only: is it installed?)
+        except ImportError:
+            print("aiohttp is not installed (pip install -e '.[view]'): the viewer's overhead is not measured")
+            view = None
+        else:
+            view = LiveView()
+            long = 20 * steps
+            view_cases = {
+                "bound": lambda: bound_step(seq, long),
+                "bound+view": lambda: bound_step(seq, long, view.sinks),  # type: ignore[union-attr]
+                "hold": lambda: bound_step(hold, long, impl=Hold),
+                "hold+view": lambda: bound_step(hold, long, view.sinks, Hold),  # type: ignore[union-attr]
+            }
         if not args.no_py_trees:
             try:
                 import py_trees  # noqa: F401  (only: is it installed?)
@@ -216,6 +276,8 @@ def main(argv: list[str] | None = None) -> int:
                 cases["py_trees one"] = lambda: py_trees_one_per_tick(steps)
                 cases["py_trees whole"] = lambda: py_trees_whole_sequence(max(200, steps // 50))
         r = interleaved(repeat, cases)
+        rv = interleaved(1 if args.quick else 5, view_cases) if view_cases else {}
+        view_counts = view.close() if view is not None else None
         lines_seq = _lines_per_step(lambda: bound_step(seq, steps, log), log_path, steps)
 
     print(f"\nA sequence of {N_ACTIONS} no-op actions, one action per step ({steps:,} steps, best of {repeat})")
@@ -240,6 +302,14 @@ def main(argv: list[str] | None = None) -> int:
         for label, key in (("JSONL event log", "+log"), ("engagement monitor, 1 sample/step", "+eng"), ("both", "+both")):
             value = r[base + key]
             print(f"  {label:54} {value * us:>9.2f} us/step  {100 * (value / r[base] - 1):+6.1f}%")
+        if base + "+view" in rv:
+            value, bare = rv[base + "+view"], rv[base]
+            print(f"  {'live viewer: sink, server, 1 client (goal < 10%)':54} {value * us:>9.2f} us/step"
+                  f"  {100 * (value / bare - 1):+6.1f}%  (bare: {bare * us:.2f} us/step, {20 * steps:,} steps)")
+    if view_counts is not None:
+        sent, dropped, events_dropped = view_counts
+        print(f"  the viewer's client got {sent:,} frames ({dropped:,} dropped for it); the sink dropped"
+              f" {events_dropped:,} events its feed had no time to name (the marking is read from the executor)")
 
     if "py_trees one" in r:
         one = r["py_trees one"]
@@ -251,6 +321,11 @@ def main(argv: list[str] | None = None) -> int:
             base = "bound" if key.startswith("bound+") else "hold" if key.startswith("hold+") else None
             extra = f"{100 * (r[key] / r[base] - 1):+16.1f}%" if base else f"{'':>17}"
             print(f"  {key:20} {r[key] * us:>9.2f} {r[key] / one:>13.2f}x {extra}")
+        for key in ("bound+view", "hold+view"):
+            if key in rv:
+                base = key.split("+")[0]
+                print(f"  {key:20} {rv[key] * us:>9.2f} {rv[key] / one:>13.2f}x {100 * (rv[key] / rv[base] - 1):+16.1f}%"
+                      f"  (against {base} runs of {20 * steps:,} steps)")
     return 0
 
 

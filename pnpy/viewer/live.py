@@ -5,11 +5,12 @@ The executor's thread pays for one thing only: appending each event to a bounded
 `RunStarted` and `RunEnded` (and what sinks publish: `ActionEngagement`, `ActionError`), so the
 hub makes no per-step event for it; on `RunStarted` it also puts a tap among the executor's
 observers, which appends the executor's own bare events (`StepStarted`, `TransitionFired`,
-`ActionEvent`), objects the executor makes anyway. When the deque is full the oldest events are
-dropped and counted (``dropped``).
+`ActionEvent`), objects the executor makes anyway, to a deque of their own. When a deque is full
+its oldest events are dropped and counted (``dropped``).
 
-`LiveFeed` runs on the server's thread: at each tick it drains the deque, names what the bare
-events say (place and transition ids, from the plan), and reads the marking and the running
+`LiveFeed` runs on the server's thread: at each tick it drains the deques, names what the latest
+bare events say (place and transition ids, from the plan; at most ``tail`` of them, the rest
+counted as skipped: the page lists the last 40 events), and reads the marking and the running
 actions from the executor itself (a snapshot: a copy of the marking list and of the running
 dict), so a dropped event never leaves a wrong marking on the page.
 """
@@ -58,12 +59,16 @@ class LiveSink(SinkBase):
 
     wants = frozenset({RunStarted, RunEnded})
 
-    def __init__(self, maxlen: int = 2048) -> None:
+    def __init__(self, maxlen: int = 512, notes: int = 4096) -> None:
         self.queue: deque[object] = deque(maxlen=maxlen)
+        """The executor's bare events (many: one `StepStarted` a step at least)."""
+        self.notes: deque[RunEvent] = deque(maxlen=notes)
+        """The hub's events (few: the run's start and end, engagement records, errors), kept apart so
+        that a flood of bare events never pushes them out."""
         self.received = 0
         """Events appended so far (the executor's thread writes it, the server's reads it)."""
         self.taken = 0
-        """Events the feed took out of the deque."""
+        """Events the feed took out of the deques."""
         self.hub: Monitors | None = None
         self.closed = False
         self._tap = _Tap(self)
@@ -76,8 +81,8 @@ class LiveSink(SinkBase):
 
     @property
     def dropped(self) -> int:
-        """Events the deque dropped because the feed had not taken them yet (exact once the run ended)."""
-        return max(0, self.received - self.taken - len(self.queue))
+        """Events the deques dropped because the feed had not taken them yet (exact once the run ended)."""
+        return max(0, self.received - self.taken - len(self.queue) - len(self.notes))
 
     def bind(self, hub: Monitors) -> None:
         self.hub = hub
@@ -85,7 +90,7 @@ class LiveSink(SinkBase):
     def on_event(self, event: Any) -> None:
         if type(event) is RunStarted:
             self._attach()
-        self.queue.append(event)
+        self.notes.append(event)
         self.received += 1
 
     def _attach(self) -> None:
@@ -99,17 +104,12 @@ class LiveSink(SinkBase):
         if self._tapped is not None and self._tap in self._tapped.observers:
             self._tapped.observers.remove(self._tap)
 
-    def drain(self, limit: int | None = None) -> list[object]:
-        """Take the events appended so far, oldest first (at most ``limit``; default the deque's size)."""
-        queue, out = self.queue, []
-        n = limit if limit is not None else (queue.maxlen or len(queue))
-        try:
-            for _ in range(n):
-                out.append(queue.popleft())
-        except IndexError:
-            pass
-        self.taken += len(out)
-        return out
+    def drain(self) -> tuple[list[RunEvent], list[object]]:
+        """Take the events appended so far, oldest first: (the hub's, the executor's)."""
+        notes = _take(self.notes)
+        bare = _take(self.queue)
+        self.taken += len(notes) + len(bare)
+        return notes, bare
 
     def now(self) -> float | None:
         """The run's clock time (None before a hub is bound)."""
@@ -120,16 +120,32 @@ class LiveSink(SinkBase):
         self._detach()
 
 
+def _take(queue: deque[Any]) -> list[Any]:
+    """Pop what ``queue`` holds now (at most its size: a producer cannot keep this loop going)."""
+    out = []
+    try:
+        for _ in range(queue.maxlen or len(queue)):
+            out.append(queue.popleft())
+    except IndexError:
+        pass
+    return out
+
+
 class LiveFeed:
     """Frames of a live run for the server (see the module docstring); call ``poll`` on one thread only."""
 
     mode = "live"
 
-    def __init__(self, sink: LiveSink, history: int = 40) -> None:
+    def __init__(self, sink: LiveSink, history: int = 40, tail: int = 256) -> None:
         self.sink = sink
         self.state = ViewState(history)
+        self.tail = tail
+        """At most this many of the executor's events are named per poll, the latest (the page lists 40)."""
+        self.skipped = 0
+        """The executor's events left unnamed because more than ``tail`` came in one poll."""
         self._since: dict[tuple[str, int], tuple[int, float | None]] = {}
         self._executors: dict[str, Executor] = {}
+        self._next: LiveSink | None = None
         self._anchors: tuple[tuple[int, float], tuple[int, float]] = ((1, 0.0), (1, 0.0))
         """(step, clock time) at the last two polls: the times of steps in between are interpolated."""
 
@@ -143,14 +159,17 @@ class LiveFeed:
         return t0 + (step - s0) * (t1 - t0) / (s1 - s0)
 
     def watch(self, sink: LiveSink) -> None:
-        """Follow another sink (a new run) from now on."""
-        self.sink = sink
-        self.state.reset()
-        self._since.clear()
-        self._executors.clear()
+        """Follow another sink (a new run) from the next poll on (any thread may call this)."""
+        self._next = sink
 
     def poll(self) -> dict[str, Any]:
         """Take the sink's new events and the executor's snapshot; the page's frame."""
+        if self._next is not None:
+            self.sink, self._next = self._next, None
+            self.skipped = 0
+            self.state.reset()
+            self._since.clear()
+            self._executors.clear()
         sink = self.sink
         ex = sink.executor
         now = sink.now()
@@ -158,14 +177,23 @@ class LiveFeed:
             # the clock now is the time of the step to come: events of earlier steps get times between
             # this anchor and the last one (the executor's bare events carry steps, not times)
             self._anchors = (self._anchors[1], (ex.step_count + 1, now))
-        for event in sink.drain():
+        notes, bare = sink.drain()
+        for note in notes:
+            if type(note) is RunStarted:
+                self._apply(note, now)
+        skip = max(0, len(bare) - self.tail)
+        self.skipped += skip
+        for event in bare[skip:] if skip else bare:
             self._apply(event, now)
+        for note in notes:
+            if type(note) is not RunStarted:
+                self._apply(note, now)
         ex = sink.executor
         if ex is not None:
             self._snapshot(ex, now)
         frame = self.state.frame(now if self.state.result is None else self.state.t)
         frame["mode"] = self.mode
-        frame["dropped"] = sink.dropped
+        frame["dropped"] = sink.dropped + self.skipped
         return frame
 
     # -- events ---------------------------------------------------------------------------------

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import asyncio
 import json
+import logging
 import threading
 from importlib import resources
 from typing import TYPE_CHECKING, Any
@@ -26,6 +27,8 @@ if TYPE_CHECKING:
     from aiohttp import web
 
 __all__ = ["DEFAULT_HOST", "DEFAULT_PORT", "ViewerServer"]
+
+log = logging.getLogger("pnpy.viewer")
 
 STATIC_FILES = {"index.html": "text/html", "viewer.js": "text/javascript", "viewer.css": "text/css"}
 """The files of pnpy/viewer/static the server hands out (nothing else is served)."""
@@ -74,6 +77,7 @@ class ViewerServer:
         self._error: BaseException | None = None
         self._runner: web.AppRunner | None = None
         self._ticker: asyncio.Task[None] | None = None
+        self._warned = False
         self._statics = {name: static_text(name) for name in STATIC_FILES}
 
     @property
@@ -169,7 +173,12 @@ class ViewerServer:
 
     async def _tick(self) -> None:
         while True:
-            self.publish_now()
+            try:
+                self.publish_now()
+            except Exception:  # a frame that could not be made: the next tick tries again
+                if not self._warned:
+                    self._warned = True
+                    log.exception("the viewer could not make a frame; it keeps trying")
             await asyncio.sleep(self.interval)
 
     def publish_now(self) -> None:

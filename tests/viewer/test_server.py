@@ -120,11 +120,12 @@ def test_the_sink_counts_the_events_it_dropped() -> None:
     sink = LiveSink(maxlen=8)
     run = ScriptedRun(ring(), [sink])
     run.step(50)  # nothing drains the deque
-    assert len(sink.queue) == 8
-    assert sink.dropped == sink.received - 8 > 0
+    assert len(sink.queue) == 8 and [type(e).__name__ for e in sink.notes] == ["RunStarted"]  # kept apart
+    dropped = sink.received - 8 - 1
+    assert sink.dropped == dropped > 0
     feed = LiveFeed(sink)
     frame = feed.poll()
-    assert frame["dropped"] == sink.received - 8
+    assert frame["dropped"] == dropped and frame["plan"] == "ring6"
     assert frame["step"] == 50 and sum(frame["marking"].values()) == 1  # the marking comes from the executor
     run.close()
 
