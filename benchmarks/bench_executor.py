@@ -193,7 +193,7 @@ class LiveView:
         from pnpy.viewer.server import ViewerServer
 
         self.sink_class = LiveSink
-        self.events_dropped = 0
+        self.unseen_steps = 0
         self.feed = LiveFeed(LiveSink())
         self.server = ViewerServer(self.feed, plan_info(None), None, port=0).start()
         self.reader = subprocess.Popen([sys.executable, "-c", self.READER, self.server.url + "api/stream"])
@@ -202,19 +202,19 @@ class LiveView:
             time.sleep(0.01)
 
     def sinks(self) -> list[Any]:
-        self.events_dropped += self.feed.sink.dropped
+        self.unseen_steps += self.feed.unseen_steps
         sink = self.sink_class()
         self.feed.watch(sink)
         return [sink]
 
     def close(self) -> tuple[int, int, int]:
-        """Stop; (frames sent, frames dropped, events the sinks dropped)."""
-        self.events_dropped += self.feed.sink.dropped
+        """Stop; (frames sent, frames dropped, steps whose events the feed did not name)."""
+        self.unseen_steps += self.feed.unseen_steps
         sent, dropped = self.server.frames_sent, self.server.frames_dropped
         self.server.stop()
         self.reader.terminate()
         self.reader.wait(10)
-        return sent, dropped, self.events_dropped
+        return sent, dropped, self.unseen_steps
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -307,9 +307,9 @@ def main(argv: list[str] | None = None) -> int:
             print(f"  {'live viewer: sink, server, 1 client (goal < 10%)':54} {value * us:>9.2f} us/step"
                   f"  {100 * (value / bare - 1):+6.1f}%  (bare: {bare * us:.2f} us/step, {20 * steps:,} steps)")
     if view_counts is not None:
-        sent, dropped, events_dropped = view_counts
-        print(f"  the viewer's client got {sent:,} frames ({dropped:,} dropped for it); the sink dropped"
-              f" {events_dropped:,} events its feed had no time to name (the marking is read from the executor)")
+        sent, dropped, unseen = view_counts
+        print(f"  the viewer's client got {sent:,} frames ({dropped:,} dropped for it); the page did not list the"
+              f" events of {unseen:,} steps, too many to read (the marking is read from the executor)")
 
     if "py_trees one" in r:
         one = r["py_trees one"]

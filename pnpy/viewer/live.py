@@ -1,18 +1,20 @@
 """A live run, seen by the viewer: the executor side (`LiveSink`) and the server side (`LiveFeed`).
 
 The executor's thread pays for one thing only: appending each event to a bounded
-`collections.deque` (and a counter). `LiveSink` is a monitor sink that reads only the hub's
-`RunStarted` and `RunEnded` (and what sinks publish: `ActionEngagement`, `ActionError`), so the
-hub makes no per-step event for it; on `RunStarted` it also puts a tap among the executor's
-observers, which appends the executor's own bare events (`StepStarted`, `TransitionFired`,
-`ActionEvent`), objects the executor makes anyway, to a deque of their own. When a deque is full
-its oldest events are dropped and counted (``dropped``).
+`collections.deque` (the deque's own ``append``, a C call: no Python code runs for a step).
+`LiveSink` is a monitor sink that reads only the hub's `RunStarted` and `RunEnded` (and what
+sinks publish: `ActionEngagement`, `ActionError`), so the hub makes no per-step event for it; on
+`RunStarted` it puts a tap among the executor's observers, which appends the executor's own bare
+events (`StepStarted`, `TransitionFired`, `ActionEvent`), objects the executor makes anyway, to a
+deque of their own. When a deque is full its oldest events are dropped. The feed counts what it
+missed in steps: every step begins with a `StepStarted`, so a gap in their numbers is a step
+whose events it never named (``unseen_steps``).
 
 `LiveFeed` runs on the server's thread: at each tick it drains the deques, names what the latest
-bare events say (place and transition ids, from the plan; at most ``tail`` of them, the rest
-counted as skipped: the page lists the last 40 events), and reads the marking and the running
-actions from the executor itself (a snapshot: a copy of the marking list and of the running
-dict), so a dropped event never leaves a wrong marking on the page.
+bare events say (place and transition ids, from the plan; at most ``tail`` of them: the page
+lists the last 40 events), and reads the marking and the running actions from the executor
+itself (a snapshot: a copy of the marking list and of the running dict), so a dropped event
+never leaves a wrong marking on the page.
 """
 
 from __future__ import annotations
@@ -41,17 +43,12 @@ _KINDS = {
 
 
 class _Tap:
-    """The executor observer: appends the executor's bare events to the sink's deque."""
+    """The executor observer: its ``on_event`` is the deque's ``append`` itself."""
 
-    __slots__ = ("sink",)
+    __slots__ = ("on_event",)
 
-    def __init__(self, sink: LiveSink) -> None:
-        self.sink = sink
-
-    def on_event(self, event: object) -> None:
-        sink = self.sink
-        sink.queue.append(event)
-        sink.received += 1
+    def __init__(self, queue: deque[object]) -> None:
+        self.on_event = queue.append
 
 
 class LiveSink(SinkBase):
@@ -66,12 +63,12 @@ class LiveSink(SinkBase):
         """The hub's events (few: the run's start and end, engagement records, errors), kept apart so
         that a flood of bare events never pushes them out."""
         self.received = 0
-        """Events appended so far (the executor's thread writes it, the server's reads it)."""
+        """Hub events appended so far (the executor's thread writes it, the server's reads it)."""
         self.taken = 0
-        """Events the feed took out of the deques."""
+        """Hub events the feed took out of ``notes``."""
         self.hub: Monitors | None = None
         self.closed = False
-        self._tap = _Tap(self)
+        self._tap = _Tap(self.queue)
         self._tapped: Executor | None = None
 
     @property
@@ -81,8 +78,8 @@ class LiveSink(SinkBase):
 
     @property
     def dropped(self) -> int:
-        """Events the deques dropped because the feed had not taken them yet (exact once the run ended)."""
-        return max(0, self.received - self.taken - len(self.queue) - len(self.notes))
+        """Hub events ``notes`` dropped because the feed had not taken them yet (exact once the run ended)."""
+        return max(0, self.received - self.taken - len(self.notes))
 
     def bind(self, hub: Monitors) -> None:
         self.hub = hub
@@ -108,7 +105,7 @@ class LiveSink(SinkBase):
         """Take the events appended so far, oldest first: (the hub's, the executor's)."""
         notes = _take(self.notes)
         bare = _take(self.queue)
-        self.taken += len(notes) + len(bare)
+        self.taken += len(notes)
         return notes, bare
 
     def now(self) -> float | None:
@@ -141,8 +138,10 @@ class LiveFeed:
         self.state = ViewState(history)
         self.tail = tail
         """At most this many of the executor's events are named per poll, the latest (the page lists 40)."""
-        self.skipped = 0
-        """The executor's events left unnamed because more than ``tail`` came in one poll."""
+        self.unseen_steps = 0
+        """Steps none of whose events the feed named (dropped by the deque, or before the ``tail``)."""
+        self._seen = 0
+        """The last step of the root plan whose `StepStarted` the feed named."""
         self._since: dict[tuple[str, int], tuple[int, float | None]] = {}
         self._executors: dict[str, Executor] = {}
         self._next: LiveSink | None = None
@@ -166,7 +165,7 @@ class LiveFeed:
         """Take the sink's new events and the executor's snapshot; the page's frame."""
         if self._next is not None:
             self.sink, self._next = self._next, None
-            self.skipped = 0
+            self.unseen_steps = self._seen = 0
             self.state.reset()
             self._since.clear()
             self._executors.clear()
@@ -182,7 +181,6 @@ class LiveFeed:
             if type(note) is RunStarted:
                 self._apply(note, now)
         skip = max(0, len(bare) - self.tail)
-        self.skipped += skip
         for event in bare[skip:] if skip else bare:
             self._apply(event, now)
         for note in notes:
@@ -193,7 +191,8 @@ class LiveFeed:
             self._snapshot(ex, now)
         frame = self.state.frame(now if self.state.result is None else self.state.t)
         frame["mode"] = self.mode
-        frame["dropped"] = sink.dropped + self.skipped
+        frame["unseen_steps"] = self.unseen_steps
+        frame["dropped"] = sink.dropped
         return frame
 
     # -- events ---------------------------------------------------------------------------------
@@ -202,7 +201,13 @@ class LiveFeed:
         state = self.state
         kind = type(event)
         if kind is StepStarted:
-            return  # the step is read from the executor
+            assert isinstance(event, StepStarted)
+            root = self.sink.executor
+            if root is not None and event.plan == root.path:
+                if event.step > self._seen + 1:
+                    self.unseen_steps += event.step - self._seen - 1
+                self._seen = max(self._seen, event.step)
+            return
         if kind is TransitionFired:
             assert isinstance(event, TransitionFired)
             ex = self._executors.get(event.plan)
@@ -229,6 +234,7 @@ class LiveFeed:
                 assert isinstance(event, RunStarted)
                 last = self._anchors[1]
                 self._anchors = ((1, event.t), last if last[1] >= event.t else (1, event.t))
+                self._seen = 0
                 self._since.clear()
                 ex = self.sink.executor
                 self._executors = {ex.path: ex} if ex is not None else {}

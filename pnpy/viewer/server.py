@@ -4,7 +4,7 @@ Routes (all GET): ``/`` the page, ``/static/<file>`` its script and style (packa
 ``/api/plan`` what the page knows of the plan (`pnpy.viewer.drawing.plan_info`, the mode, the
 replay's positions), ``/plan.svg`` the drawing, ``/api/frame?at=K`` one frame (a replay's
 position K; a live run's latest), ``/api/stream`` the live frames as server-sent events, and
-``/api/stats`` the counters (clients, frames sent and dropped, events the sink dropped).
+``/api/stats`` the counters (clients, frames sent and dropped, steps the live feed did not see).
 
 Live: every ``interval`` seconds the server's loop polls the feed (`LiveFeed.poll`: draining the
 sink, reading the executor's snapshot), serialises the frame once, and offers it to every
@@ -241,10 +241,9 @@ class ViewerServer:
     async def _stats(self, request: web.Request) -> web.StreamResponse:
         from aiohttp import web
 
-        sink = getattr(self.feed, "sink", None)
         return web.json_response(
             {"clients": self.clients, "frames_sent": self.frames_sent, "frames_dropped": self.frames_dropped,
-             "events_dropped": sink.dropped if sink is not None else 0, "seq": self.seq}
+             "unseen_steps": getattr(self.feed, "unseen_steps", 0), "seq": self.seq}
         )
 
     async def _stream(self, request: web.Request) -> web.StreamResponse:

@@ -124,7 +124,7 @@ def test_run_view_serves_the_live_run_and_then_its_end(tmp_path: Path) -> None:
         url_from(proc.stderr, r"the run ended; the viewer shows its end at (\S+) until Ctrl-C")
         frame = get_json(url + "api/frame")
         assert frame["result"] == {"result": "goal", "outcome": "goal"} and frame["marking"] == {"ok": 1}
-        assert frame["dropped"] == 0
+        assert frame["dropped"] == 0 and frame["unseen_steps"] == 0
     finally:
         code, out, err = stop(proc)
     assert code == 0, err

@@ -101,7 +101,7 @@ def test_a_stalled_client_loses_old_frames_and_the_run_goes_on() -> None:
             frame = await until(reader, lambda f: f["step"] >= steps + 20)
             assert frame["frames_dropped"] >= 1
         stats = json.loads(await asyncio.to_thread(_get, server.url + "api/stats"))
-        assert stats["frames_dropped"] >= 1 and stats["events_dropped"] == 0
+        assert stats["frames_dropped"] >= 1 and stats["unseen_steps"] == 0
         stalled.close()
 
     with ViewerServer(LiveFeed(sink), plan_info(plan), None, port=0, interval=0.001, client_queue=2) as server:
@@ -116,16 +116,14 @@ def _get(url: str) -> str:
         return str(resp.read().decode())
 
 
-def test_the_sink_counts_the_events_it_dropped() -> None:
+def test_the_feed_counts_the_steps_whose_events_the_deque_dropped() -> None:
     sink = LiveSink(maxlen=8)
     run = ScriptedRun(ring(), [sink])
-    run.step(50)  # nothing drains the deque
+    run.step(50)  # nothing drains the deque; each step makes 4 bare events
     assert len(sink.queue) == 8 and [type(e).__name__ for e in sink.notes] == ["RunStarted"]  # kept apart
-    dropped = sink.received - 8 - 1
-    assert sink.dropped == dropped > 0
     feed = LiveFeed(sink)
     frame = feed.poll()
-    assert frame["dropped"] == dropped and frame["plan"] == "ring6"
+    assert frame["unseen_steps"] == 48 and frame["dropped"] == 0 and frame["plan"] == "ring6"
     assert frame["step"] == 50 and sum(frame["marking"].values()) == 1  # the marking comes from the executor
     run.close()
 

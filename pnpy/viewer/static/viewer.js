@@ -172,8 +172,9 @@ function draw(frame) {
   const result = $("result");
   result.textContent = frame.result ? frame.result.result + ": " + frame.result.outcome : "";
   result.className = frame.result ? frame.result.result : "";
-  const dropped = (frame.dropped || 0) + (frame.frames_dropped || 0);
-  $("dropped").textContent = dropped ? "· dropped: " + (frame.dropped || 0) + " events, " + (frame.frames_dropped || 0) + " frames" : "";
+  const unseen = frame.unseen_steps || 0, frames = frame.frames_dropped || 0;
+  $("dropped").textContent = unseen || frames ? "· not shown: the events of " + unseen + " steps (a fast run), " + frames +
+                                                " frames (slow browsers)" : "";
   drawNet(frame);
   drawRunning(frame);
   drawEvents(frame);
