@@ -1,0 +1,47 @@
+"""The live sink and feed without a server: what the executor's thread is asked for, and sub-plans."""
+
+from __future__ import annotations
+
+from pnpy.core.clock import VirtualClock
+from pnpy.core.executable import scripted_factory
+from pnpy.formats.loader import load_plan
+from pnpy.runtime.monitors.events import ActionStarted, MarkingChanged, StepDone, TransitionTaken
+from pnpy.runtime.runner import Runner
+from pnpy.viewer.live import LiveFeed, LiveSink
+from tests.helpers import FIXTURES
+from tests.helpers.viewer import ScriptedRun, two_actions
+
+
+def test_the_hub_makes_no_per_step_event_for_the_viewer() -> None:
+    sink = LiveSink()
+    run = ScriptedRun(two_actions(), [sink])
+    hub = run.runner.monitors
+    assert not any(hub.wants(kind) for kind in (StepDone, MarkingChanged, TransitionTaken, ActionStarted))
+    run.step(20)
+    assert [type(e).__name__ for e in sink.notes] == ["RunStarted", "RunEnded"]
+    assert {type(e).__name__ for e in sink.queue} == {"StepStarted", "TransitionFired", "ActionEvent", "PlanEnded"}
+    run.close()
+    assert sink.closed and sink._tap not in run.runner.executor.observers  # closing takes the tap away
+
+
+def test_sub_plan_actions_are_listed_with_their_path() -> None:
+    plan = load_plan(FIXTURES / "run" / "subplan" / "parent.pnml")
+    sink = LiveSink()
+    feed = LiveFeed(sink)
+    clock = VirtualClock(dt=0.1)
+    runner = Runner(plan, scripted_factory({}, default=3), clock, [sink])
+    ex, hub = runner.executor, runner.monitors
+    hub.start()
+    seen: list[list[tuple[str, str]]] = []
+    for _ in range(12):
+        ex.step()
+        hub.end_step()
+        clock.tick()
+        seen.append([(r["plan"], r["action"]) for r in feed.poll()["running"]])
+    assert [("parent", "inner"), ("parent/inner", "say_hi")] in seen
+    assert [("parent", "inner"), ("parent/inner", "goto_B")] in seen
+    assert seen[-1] == [("parent", "say_bye")]
+    frame = feed.poll()
+    assert any(e["plan"] == "parent/inner" and e["text"] == "goto_B started" for e in frame["events"])
+    assert set(frame["marking"]) <= {p.id for p in plan.places}  # the root plan's marking only
+    runner.monitors.close()
