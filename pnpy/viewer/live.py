@@ -128,6 +128,20 @@ def _take(queue: deque[Any]) -> list[Any]:
     return out
 
 
+def _executors_of(root: Executor) -> list[Executor]:
+    """``root`` and the executors of the sub-plans running in it, recursively."""
+    out, stack = [], [root]
+    while stack:
+        ex = stack.pop()
+        out.append(ex)
+        try:
+            running = list(ex.running.values())  # one C-level copy
+        except RuntimeError:  # changed size while copied (not expected under the GIL)
+            continue
+        stack.extend(inst.child for inst in running if isinstance(inst, SubPlanExecutable))
+    return out
+
+
 class LiveFeed:
     """Frames of a live run for the server (see the module docstring); call ``poll`` on one thread only."""
 
@@ -176,6 +190,9 @@ class LiveFeed:
             # the clock now is the time of the step to come: events of earlier steps get times between
             # this anchor and the last one (the executor's bare events carry steps, not times)
             self._anchors = (self._anchors[1], (ex.step_count + 1, now))
+        if ex is not None:
+            for found in _executors_of(ex):  # sub-plans too: their events name their places
+                self._executors[found.path] = found
         notes, bare = sink.drain()
         for note in notes:
             if type(note) is RunStarted:

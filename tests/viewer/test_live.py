@@ -42,6 +42,8 @@ def test_sub_plan_actions_are_listed_with_their_path() -> None:
     assert [("parent", "inner"), ("parent/inner", "goto_B")] in seen
     assert seen[-1] == [("parent", "say_bye")]
     frame = feed.poll()
-    assert any(e["plan"] == "parent/inner" and e["text"] == "goto_B started" for e in frame["events"])
+    inner = load_plan(FIXTURES / "run" / "subplan" / "inner.pnml")
+    goto_b = next(p.id for p in inner.places if p.action == "goto_B")
+    assert any(e["plan"] == "parent/inner" and e["place"] == goto_b and e["text"] == "goto_B started" for e in frame["events"])
     assert set(frame["marking"]) <= {p.id for p in plan.places}  # the root plan's marking only
     runner.monitors.close()
