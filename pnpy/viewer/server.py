@@ -30,6 +30,9 @@ __all__ = ["DEFAULT_HOST", "DEFAULT_PORT", "ViewerServer"]
 
 log = logging.getLogger("pnpy.viewer")
 
+LOOPBACK = frozenset({"127.0.0.1", "::1", "localhost"})
+"""Addresses (and the name) of this machine only: bound to one, the server checks the Host header."""
+
 STATIC_FILES = {"index.html": "text/html", "viewer.js": "text/javascript", "viewer.css": "text/css"}
 """The files of pnpy/viewer/static the server hands out (nothing else is served)."""
 
@@ -138,7 +141,8 @@ class ViewerServer:
     async def _serve(self) -> None:
         from aiohttp import web
 
-        app = web.Application()
+        local = web.middleware(_only_local_names)
+        app = web.Application(middlewares=[local] if self.host in LOOPBACK else [])
         app.router.add_get("/", self._page)
         app.router.add_get("/static/{name}", self._static)
         app.router.add_get("/api/plan", self._plan)
@@ -269,6 +273,16 @@ class ViewerServer:
         finally:
             self._clients.discard(queue)
         return response
+
+
+async def _only_local_names(request: web.Request, handler: Any) -> web.StreamResponse:
+    """Bound to loopback, answer only requests addressed to a loopback name (no DNS rebinding)."""
+    from aiohttp import web
+
+    name = (request.url.host or "").strip("[]").lower()
+    if name not in LOOPBACK:
+        raise web.HTTPForbidden(text="this viewer answers requests for 127.0.0.1 or localhost only")
+    return await handler(request)  # type: ignore[no-any-return]
 
 
 def _offer(queue: asyncio.Queue[str | None], item: str | None) -> bool:

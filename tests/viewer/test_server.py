@@ -159,6 +159,9 @@ def test_replay_frames_and_read_only_routes(tmp_path: Path) -> None:
                 assert (await session.get(url + path)).status == 404, path
             for method in ("POST", "PUT", "DELETE"):
                 assert (await session.request(method, url + "api/frame")).status == 405, method
+            elsewhere = await session.get(url + "api/plan", headers={"Host": "attacker.example:80"})
+            assert elsewhere.status == 403  # a page of another site that rebinds its name to 127.0.0.1
+            assert (await session.get(url.replace("127.0.0.1", "localhost") + "api/plan")).status == 200
 
     with ViewerServer(feed, plan_info(plan), plan_svg(plan), port=0) as server:
         assert server.host == "127.0.0.1"
