@@ -1,0 +1,296 @@
+"""A live run, seen by the viewer: the executor side (`LiveSink`) and the server side (`LiveFeed`).
+
+The executor's thread pays for one thing only: appending each event to a bounded
+`collections.deque` (the deque's own ``append``, a C call: no Python code runs for a step).
+`LiveSink` is a monitor sink that reads only the hub's `RunStarted` and `RunEnded` (and what
+sinks publish: `ActionEngagement`, `ActionError`), so the hub makes no per-step event for it; on
+`RunStarted` it puts a tap among the executor's observers, which appends the executor's own bare
+events (`StepStarted`, `TransitionFired`, `ActionEvent`), objects the executor makes anyway, to a
+deque of their own. When a deque is full its oldest events are dropped. The feed counts what it
+missed in steps: every step begins with a `StepStarted`, so a gap in their numbers is a step
+whose events it never named (``unseen_steps``).
+
+`LiveFeed` runs on the server's thread: at each tick it drains the deques, names what the latest
+bare events say (place and transition ids, from the plan; at most ``tail`` of them: the page
+lists the last 40 events), and reads the marking and the running actions from the executor
+itself (a snapshot: a copy of the marking list and of the running dict), so a dropped event
+never leaves a wrong marking on the page.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from typing import Any
+
+from pnpy.core.executor import ActionEvent, Executor, StepStarted, SubPlanExecutable, TransitionFired
+from pnpy.core.states import EventKind
+from pnpy.runtime.monitors.events import ActionEngagement, ActionError, RunEnded, RunEvent, RunStarted, to_dict
+from pnpy.runtime.monitors.hub import Monitors
+from pnpy.runtime.monitors.sink import SinkBase
+from pnpy.viewer.state import ViewState
+
+__all__ = ["LiveFeed", "LiveSink"]
+
+_KINDS = {
+    EventKind.START: ("action_started", None),
+    EventKind.RESUME: ("action_resumed", None),
+    EventKind.END: ("action_ended", "ended"),
+    EventKind.FAIL: ("action_ended", "failed"),
+    EventKind.RELEASE: ("action_ended", "released"),
+    EventKind.INTERRUPT: ("action_interrupted", None),
+}
+"""Bare action events -> (the log's event name, status); ERROR comes as the hub's `ActionError`."""
+
+
+class _Tap:
+    """The executor observer: its ``on_event`` is the deque's ``append`` itself."""
+
+    __slots__ = ("on_event",)
+
+    def __init__(self, queue: deque[object]) -> None:
+        self.on_event = queue.append
+
+
+class LiveSink(SinkBase):
+    """The viewer's monitor sink (see the module docstring); ``maxlen`` bounds the deque."""
+
+    wants = frozenset({RunStarted, RunEnded})
+
+    def __init__(self, maxlen: int = 512, notes: int = 4096) -> None:
+        self.queue: deque[object] = deque(maxlen=maxlen)
+        """The executor's bare events (many: one `StepStarted` a step at least)."""
+        self.notes: deque[RunEvent] = deque(maxlen=notes)
+        """The hub's events (few: the run's start and end, engagement records, errors), kept apart so
+        that a flood of bare events never pushes them out."""
+        self.received = 0
+        """Hub events appended so far (the executor's thread writes it, the server's reads it)."""
+        self.taken = 0
+        """Hub events the feed took out of ``notes``."""
+        self.hub: Monitors | None = None
+        self.closed = False
+        self._tap = _Tap(self.queue)
+        self._tapped: Executor | None = None
+
+    @property
+    def executor(self) -> Executor | None:
+        """The root executor of the run being watched (None before the first run starts)."""
+        return self._tapped
+
+    @property
+    def dropped(self) -> int:
+        """Hub events ``notes`` dropped because the feed had not taken them yet (exact once the run ended)."""
+        return max(0, self.received - self.taken - len(self.notes))
+
+    def bind(self, hub: Monitors) -> None:
+        self.hub = hub
+
+    def on_event(self, event: Any) -> None:
+        if type(event) is RunStarted:
+            self._attach()
+        self.notes.append(event)
+        self.received += 1
+
+    def _attach(self) -> None:
+        ex = self.hub.executor if self.hub is not None else None
+        if ex is not None and self._tap not in ex.observers:
+            self._detach()
+            ex.observers.append(self._tap)  # sub-plan executors made from now on copy the list
+            self._tapped = ex
+
+    def _detach(self) -> None:
+        if self._tapped is not None and self._tap in self._tapped.observers:
+            self._tapped.observers.remove(self._tap)
+
+    def drain(self) -> tuple[list[RunEvent], list[object]]:
+        """Take the events appended so far, oldest first: (the hub's, the executor's)."""
+        notes = _take(self.notes)
+        bare = _take(self.queue)
+        self.taken += len(notes)
+        return notes, bare
+
+    def now(self) -> float | None:
+        """The run's clock time (None before a hub is bound)."""
+        return self.hub.clock.now() if self.hub is not None else None
+
+    def close(self) -> None:
+        self.closed = True
+        self._detach()
+
+
+def _take(queue: deque[Any]) -> list[Any]:
+    """Pop what ``queue`` holds now (at most its size: a producer cannot keep this loop going)."""
+    out = []
+    try:
+        for _ in range(queue.maxlen or len(queue)):
+            out.append(queue.popleft())
+    except IndexError:
+        pass
+    return out
+
+
+def _executors_of(root: Executor) -> list[Executor]:
+    """``root`` and the executors of the sub-plans running in it, recursively."""
+    out, stack = [], [root]
+    while stack:
+        ex = stack.pop()
+        out.append(ex)
+        try:
+            running = list(ex.running.values())  # one C-level copy
+        except RuntimeError:  # changed size while copied (not expected under the GIL)
+            continue
+        stack.extend(inst.child for inst in running if isinstance(inst, SubPlanExecutable))
+    return out
+
+
+class LiveFeed:
+    """Frames of a live run for the server (see the module docstring); call ``poll`` on one thread only."""
+
+    mode = "live"
+
+    def __init__(self, sink: LiveSink, history: int = 40, tail: int = 256) -> None:
+        self.sink = sink
+        self.state = ViewState(history)
+        self.tail = tail
+        """At most this many of the executor's events are named per poll, the latest (the page lists 40)."""
+        self.unseen_steps = 0
+        """Steps none of whose events the feed named (dropped by the deque, or before the ``tail``)."""
+        self._seen = 0
+        """The last step of the root plan whose `StepStarted` the feed named."""
+        self._since: dict[tuple[str, int], tuple[int, float | None]] = {}
+        self._executors: dict[str, Executor] = {}
+        self._next: LiveSink | None = None
+        self._anchors: tuple[tuple[int, float], tuple[int, float]] = ((1, 0.0), (1, 0.0))
+        """(step, clock time) at the last two polls: the times of steps in between are interpolated."""
+
+    def time_of(self, step: int, now: float | None) -> float | None:
+        """The clock time of ``step``, estimated from the anchors (``now`` for a step after them)."""
+        (s0, t0), (s1, t1) = self._anchors
+        if step >= s1 or s1 <= s0:
+            return now if step >= s1 else t0
+        if step <= s0:
+            return t0
+        return t0 + (step - s0) * (t1 - t0) / (s1 - s0)
+
+    def watch(self, sink: LiveSink) -> None:
+        """Follow another sink (a new run) from the next poll on (any thread may call this)."""
+        self._next = sink
+
+    def poll(self) -> dict[str, Any]:
+        """Take the sink's new events and the executor's snapshot; the page's frame."""
+        if self._next is not None:
+            self.sink, self._next = self._next, None
+            self.unseen_steps = self._seen = 0
+            self.state.reset()
+            self._since.clear()
+            self._executors.clear()
+        sink = self.sink
+        ex = sink.executor
+        now = sink.now()
+        if ex is not None and now is not None:
+            # the clock now is the time of the step to come: events of earlier steps get times between
+            # this anchor and the last one (the executor's bare events carry steps, not times)
+            self._anchors = (self._anchors[1], (ex.step_count + 1, now))
+        if ex is not None:
+            for found in _executors_of(ex):  # sub-plans too: their events name their places
+                self._executors[found.path] = found
+        notes, bare = sink.drain()
+        for note in notes:
+            if type(note) is RunStarted:
+                self._apply(note, now)
+        skip = max(0, len(bare) - self.tail)
+        for event in bare[skip:] if skip else bare:
+            self._apply(event, now)
+        for note in notes:
+            if type(note) is not RunStarted:
+                self._apply(note, now)
+        ex = sink.executor
+        if ex is not None:
+            self._snapshot(ex, now)
+        frame = self.state.frame(now if self.state.result is None else self.state.t)
+        frame["mode"] = self.mode
+        frame["unseen_steps"] = self.unseen_steps
+        frame["dropped"] = sink.dropped
+        return frame
+
+    # -- events ---------------------------------------------------------------------------------
+
+    def _apply(self, event: object, now: float | None) -> None:
+        state = self.state
+        kind = type(event)
+        if kind is StepStarted:
+            assert isinstance(event, StepStarted)
+            root = self.sink.executor
+            if root is not None and event.plan == root.path:
+                if event.step > self._seen + 1:
+                    self.unseen_steps += event.step - self._seen - 1
+                self._seen = max(self._seen, event.step)
+            return
+        if kind is TransitionFired:
+            assert isinstance(event, TransitionFired)
+            ex = self._executors.get(event.plan)
+            if ex is not None and ex.path == state.plan:
+                tid = ex.plan.transitions[event.transition].id
+                state.fired.append((tid, event.step))
+                if event.chosen_by:
+                    state.apply({"event": "transition_taken", "step": event.step, "plan": event.plan, "transition": tid,
+                                 "label": ex.plan.transitions[event.transition].name, "chosen_by": event.chosen_by})
+            return
+        if kind is ActionEvent:
+            assert isinstance(event, ActionEvent)
+            found = _KINDS.get(event.kind)
+            if found is not None:
+                name, status = found
+                ex = self._executors.get(event.plan)
+                places = ex.plan.places if ex is not None else ()
+                place = places[event.place].id if 0 <= event.place < len(places) else str(event.place)
+                state.apply({"event": name, "t": self.time_of(event.step, now), "step": event.step, "plan": event.plan,
+                             "action": event.action, "place": place, "status": status, "subplan": event.subplan})
+            return
+        if isinstance(event, RunEvent):
+            if kind is RunStarted:
+                assert isinstance(event, RunStarted)
+                last = self._anchors[1]
+                self._anchors = ((1, event.t), last if last[1] >= event.t else (1, event.t))
+                self._seen = 0
+                self._since.clear()
+                ex = self.sink.executor
+                self._executors = {ex.path: ex} if ex is not None else {}
+            if kind in (RunStarted, RunEnded, ActionEngagement, ActionError):
+                state.apply(to_dict(event))
+
+    # -- the executor's snapshot ----------------------------------------------------------------
+
+    def _snapshot(self, root: Executor, now: float | None) -> None:
+        state = self.state
+        places = root.plan.places
+        marking = list(root.marking)  # one C-level copy: a consistent list
+        state.marking = {places[i].id: n for i, n in enumerate(marking) if n}
+        state.step = max(state.step, root.step_count)
+        if state.result is not None:
+            state.running.clear()
+            return
+        running: dict[tuple[str, str], dict[str, Any]] = {}
+        since: dict[tuple[str, int], tuple[int, float | None]] = {}
+        stack = [root]
+        while stack:
+            ex = stack.pop()
+            self._executors[ex.path] = ex
+            try:
+                items = list(ex.running.items())  # one C-level copy
+            except RuntimeError:  # changed size while copied (not expected under the GIL): next tick
+                continue
+            for place, inst in items:
+                key = (ex.path, place)
+                seen = self._since.get(key)
+                started = getattr(inst, "started_at", None)
+                if seen is not None and seen[0] == id(inst):
+                    start = seen[1]
+                else:
+                    start = started if isinstance(started, float) else now
+                since[key] = (id(inst), start)
+                pid = ex.plan.places[place].id if 0 <= place < len(ex.plan.places) else str(place)
+                running[(ex.path, pid)] = {"plan": ex.path, "place": pid, "action": getattr(inst, "name", "?"), "since": start}
+                if isinstance(inst, SubPlanExecutable):
+                    stack.append(inst.child)
+        self._since = since
+        state.running = running
