@@ -218,8 +218,9 @@ class Monitors:
     def end_step(self) -> None:
         """Report the step's marking changes and `StepDone` (the run loop calls this).
 
-        Nothing after the run ended: `RunEnded` is the last event of a run."""
-        if not self._started:
+        Nothing after the run ended: `RunEnded` is the last event of a run; nothing at all
+        without sinks."""
+        if not self._started or not self.sinks:
             return
         if self._touched_any():
             self._flush()
