@@ -16,7 +16,7 @@ import errno
 import sys
 import threading
 from pathlib import Path
-from typing import Any
+from typing import Any, TextIO
 
 from pnpy.cli.common import EXIT_OK, UsageError
 from pnpy.viewer import DEFAULT_HOST, DEFAULT_PORT
@@ -92,17 +92,20 @@ def cmd_view(args: argparse.Namespace) -> int:
             except PlanError as exc:
                 print(f"pnpy view: the log's plan is not drawn: {exc} (give it with --plan)", file=sys.stderr)
     server = start_viewer(feed, plan, args.host, args.port)
-    print(f"pnpy view: replaying {args.log} ({feed.positions} positions) at {server.url} (Ctrl-C to stop)", flush=True)
     try:
-        wait_forever()
+        wait_forever(f"pnpy view: replaying {args.log} ({feed.positions} positions) at {server.url} (Ctrl-C to stop)", sys.stdout)
     finally:
         server.stop()
     return EXIT_OK
 
 
-def wait_forever() -> None:
-    """Block until Ctrl-C (returns then, instead of raising)."""
+def wait_forever(announce: str | None = None, stream: TextIO | None = None) -> None:
+    """Print ``announce`` (on ``stream``, default stderr) and block until Ctrl-C (returns then,
+    instead of raising). The line is printed inside the wait: a Ctrl-C sent as soon as it is
+    read is always caught here."""
     try:
+        if announce is not None:
+            print(announce, file=stream or sys.stderr, flush=True)
         threading.Event().wait()
     except KeyboardInterrupt:
         pass

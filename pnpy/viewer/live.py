@@ -5,10 +5,11 @@ The executor's thread pays for one thing only: appending each event to a bounded
 `LiveSink` is a monitor sink that reads only the hub's `RunStarted` and `RunEnded` (and what
 sinks publish: `ActionEngagement`, `ActionError`), so the hub makes no per-step event for it; on
 `RunStarted` it puts a tap among the executor's observers, which appends the executor's own bare
-events (`StepStarted`, `TransitionFired`, `ActionEvent`), objects the executor makes anyway, to a
-deque of their own. When a deque is full its oldest events are dropped. The feed counts what it
-missed in steps: every step begins with a `StepStarted`, so a gap in their numbers is a step
-whose events it never named (``unseen_steps``).
+events (`TransitionFired`, `ActionEvent`: the tap's `wants`, so a step in which nothing fires
+makes no event for it) to a deque of their own. When a deque is full its oldest events are
+dropped. The feed counts what it missed in steps (``unseen_steps``): when a poll finds the deque
+full, or names only its ``tail``, the root plan's steps before the first event it names and after
+the last one it named before are steps whose events it never named.
 
 `LiveFeed` runs on the server's thread: at each tick it drains the deques, names what the latest
 bare events say (place and transition ids, from the plan; at most ``tail`` of them: the page
@@ -22,7 +23,7 @@ from __future__ import annotations
 from collections import deque
 from typing import Any
 
-from pnpy.core.executor import ActionEvent, Executor, StepStarted, SubPlanExecutable, TransitionFired
+from pnpy.core.executor import ActionEvent, Executor, SubPlanExecutable, TransitionFired
 from pnpy.core.states import EventKind
 from pnpy.runtime.monitors.events import ActionEngagement, ActionError, RunEnded, RunEvent, RunStarted, to_dict
 from pnpy.runtime.monitors.hub import Monitors
@@ -46,6 +47,8 @@ class _Tap:
     """The executor observer: its ``on_event`` is the deque's ``append`` itself."""
 
     __slots__ = ("on_event",)
+    wants = frozenset({TransitionFired, ActionEvent})
+    """What the page lists (fired transitions, action calls); the marking is read from the executor."""
 
     def __init__(self, queue: deque[object]) -> None:
         self.on_event = queue.append
@@ -58,7 +61,7 @@ class LiveSink(SinkBase):
 
     def __init__(self, maxlen: int = 512, notes: int = 4096) -> None:
         self.queue: deque[object] = deque(maxlen=maxlen)
-        """The executor's bare events (many: one `StepStarted` a step at least)."""
+        """The executor's bare events (many: a fired transition and its action calls per step)."""
         self.notes: deque[RunEvent] = deque(maxlen=notes)
         """The hub's events (few: the run's start and end, engagement records, errors), kept apart so
         that a flood of bare events never pushes them out."""
@@ -155,7 +158,7 @@ class LiveFeed:
         self.unseen_steps = 0
         """Steps none of whose events the feed named (dropped by the deque, or before the ``tail``)."""
         self._seen = 0
-        """The last step of the root plan whose `StepStarted` the feed named."""
+        """The last step of the root plan one of whose events the feed named."""
         self._since: dict[tuple[str, int], tuple[int, float | None]] = {}
         self._executors: dict[str, Executor] = {}
         self._next: LiveSink | None = None
@@ -198,7 +201,9 @@ class LiveFeed:
             if type(note) is RunStarted:
                 self._apply(note, now)
         skip = max(0, len(bare) - self.tail)
-        for event in bare[skip:] if skip else bare:
+        named = bare[skip:] if skip else bare
+        self._count_unseen(named, lost=skip > 0 or len(bare) >= (sink.queue.maxlen or len(bare) + 1))
+        for event in named:
             self._apply(event, now)
         for note in notes:
             if type(note) is not RunStarted:
@@ -214,17 +219,21 @@ class LiveFeed:
 
     # -- events ---------------------------------------------------------------------------------
 
+    def _count_unseen(self, named: list[object], lost: bool) -> None:
+        """Count the root plan's steps whose events were dropped (``lost``: some were) before ``named``."""
+        root = self.sink.executor
+        if root is None:
+            return
+        steps = [e.step for e in named if isinstance(e, (TransitionFired, ActionEvent)) and e.plan == root.path]
+        if not steps:
+            return
+        if lost and steps[0] > self._seen + 1:
+            self.unseen_steps += steps[0] - self._seen - 1
+        self._seen = max(self._seen, steps[-1])
+
     def _apply(self, event: object, now: float | None) -> None:
         state = self.state
         kind = type(event)
-        if kind is StepStarted:
-            assert isinstance(event, StepStarted)
-            root = self.sink.executor
-            if root is not None and event.plan == root.path:
-                if event.step > self._seen + 1:
-                    self.unseen_steps += event.step - self._seen - 1
-                self._seen = max(self._seen, event.step)
-            return
         if kind is TransitionFired:
             assert isinstance(event, TransitionFired)
             ex = self._executors.get(event.plan)

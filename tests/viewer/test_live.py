@@ -19,7 +19,7 @@ def test_the_hub_makes_no_per_step_event_for_the_viewer() -> None:
     assert not any(hub.sink_wants(kind) for kind in (StepDone, MarkingChanged, TransitionTaken, ActionStarted))
     run.step(20)
     assert [type(e).__name__ for e in sink.notes] == ["RunStarted", "RunEnded"]
-    assert {type(e).__name__ for e in sink.queue} == {"StepStarted", "TransitionFired", "ActionEvent", "PlanEnded"}
+    assert {type(e).__name__ for e in sink.queue} == {"TransitionFired", "ActionEvent"}  # the tap's wants
     run.close()
     assert sink.closed and sink._tap not in run.runner.executor.observers  # closing takes the tap away
 
