@@ -147,7 +147,9 @@ class Monitors:
         """The executor events the hub must read to make the hub events its sinks want."""
         if not self.sinks:
             return frozenset()  # nobody listens: the executor makes no events for the hub
-        need: set[type] = {StepStarted, PlanEnded}
+        need: set[type] = {PlanEnded}
+        if not self._started or MarkingChanged in wanted or StepDone in wanted:
+            need.add(StepStarted)  # to start the run at its first step; a step's number and its flush
         if wanted & _FROM_ACTIONS:
             need.add(ActionEvent)
         if TransitionTaken in wanted or MarkingChanged in wanted:
@@ -180,11 +182,11 @@ class Monitors:
         """Announce the run (`RunStarted`); done by the first step if not called."""
         ex = self._root()
         self._reset(ex)
-        self._rewire()
+        self._started = True
+        self._rewire()  # started: the steps matter only to sinks of marking changes or steps
         if meta:
             self.meta.update(meta)
         marking = {ex.plan.places[i].id: m for i, m in enumerate(ex.marking) if m}
-        self._started = True
         self.publish(RunStarted(self.clock.now(), ex.path, ex.plan.source, ex.policy.name, marking, dict(self.meta)))
 
     def publish(self, event: RunEvent) -> None:
@@ -220,7 +222,7 @@ class Monitors:
 
         Nothing after the run ended: `RunEnded` is the last event of a run; nothing at all
         without sinks."""
-        if not self._started or not self.sinks:
+        if not self._started or not (self._want_marking or self._want_step):
             return
         if self._touched_any():
             self._flush()
@@ -361,6 +363,7 @@ class Monitors:
             self._ended(key, self._live.pop(key), now, ev.step, "run ended")
         self.publish(RunEnded(now, ev.step, ev.plan, ev.result, ev.outcome))
         self._started = False
+        self._rewire()  # the next run starts at its first step again
 
     # -- marking changes ------------------------------------------------------------------------
 
