@@ -53,6 +53,8 @@ class SessionPolicy:
     """False: every conflict goes to the plan's defaults (the static policy)."""
     learns = False
     """Whether the agent's episode ends with the session's (what UCBVI learns from)."""
+    consults_agent = False
+    """Whether `pick` reads the agent's values (its choice listeners are told them: `UCBVI.explain`)."""
 
     def __init__(self) -> None:
         self.session: LearningSession | None = None
@@ -87,7 +89,11 @@ class SessionPolicy:
                 return session.static.choose(choice)
             action_of[t] = a
         if not self.decides or ep is None or not session.learner_decides(choice):
-            return session.static.choose(choice)
+            taken = session.static.choose(choice)
+            if session.choice_listeners and ep is not None and not self.decides and session.learner_decides(choice):
+                allowed = sorted({dep.action_id[a] for a in action_of.values()})
+                session.tell_choice(None, allowed, dep.action_id[action_of[taken]])
+            return taken
         if ep.open is not None:
             ep.resolve_open()
         state = ep.open.next_state if ep.open is not None and ep.open.next_state is not None else ep.state
@@ -95,6 +101,8 @@ class SessionPolicy:
         if session.learn:
             session.tell_agent(state)  # C_s and the bounds before the first choice in a new state
         picked = session.pick(ep.h, dep.encode(state), allowed)
+        if session.choice_listeners:
+            session.tell_choice(state, allowed, picked)
         for t in choice.candidates:
             if dep.action_id[action_of[t]] == picked:
                 return t
@@ -136,6 +144,7 @@ class UcbviPolicy(_AgentPolicy):
 
     name = "ucbvi"
     learns = True
+    consults_agent = True
 
     def _agent_pick(self, session: LearningSession, h: int, s: int, allowed: list[int]) -> int:
         return session.agent.act(h, s, allowed)
@@ -145,6 +154,7 @@ class GreedyPolicy(_AgentPolicy):
     """The agent's greedy choice (the learned policy, no exploration)."""
 
     name = "greedy"
+    consults_agent = True
 
     def _agent_pick(self, session: LearningSession, h: int, s: int, allowed: list[int]) -> int:
         return session.agent.greedy(h, s, allowed)

@@ -29,6 +29,7 @@ from typing import TYPE_CHECKING, Any, Protocol
 from pnpy.core.choice_defaults import PlanDefaults, StaticChoice, choice_point_of, static_default
 from pnpy.core.executor import ActionEvent, Choice, Executor, PlanEnded, TransitionFired
 from pnpy.core.levels import LEVEL_BINS
+from pnpy.learning.choices import ChoiceMade, OptionValue
 from pnpy.learning.mdp import NO_TERMINAL, Deployment, MdpState
 from pnpy.learning.migration import MigrationReport, StepMapping, record_layout
 from pnpy.learning.policies import (
@@ -173,6 +174,9 @@ class LearningSession:
         self.keep_history = False
         self.learn = True
         """Whether steps are given to the agent (off: record only, e.g. a static phase)."""
+        self.choice_listeners: list[Callable[[ChoiceMade], object]] = []
+        """Called with a `ChoiceMade` after each choice among C_s (`pnpy.learning.choices`); empty:
+        no record is made."""
 
     # -- the policy -----------------------------------------------------------------------
 
@@ -261,6 +265,23 @@ class LearningSession:
     def pick(self, h: int, s: int, allowed: list[int]) -> int:
         """The policy in force's choice at stage `h` in encoded state `s` among `allowed` (C_s)."""
         return self._policy.pick(h, s, allowed)
+
+    def tell_choice(self, state: MdpState | None, allowed: list[int], picked: int) -> None:
+        """Give the choice listeners a `ChoiceMade` (``state`` None: the static policy, which reads none)."""
+        ep = self._episode
+        if ep is None:
+            return
+        dep = self.deployment
+        values: dict[int, tuple[float, float | None, float]] = {}
+        if state is not None and ep.h < dep.horizon and self._policy.consults_agent:
+            values = self.agent.explain(ep.h, dep.encode(state), allowed)
+        options = tuple(
+            OptionValue(dep.actions[a], *values[a]) if a in values else OptionValue(dep.actions[a]) for a in allowed
+        )
+        made = ChoiceMade(ep.clock(), ep.plan, ep.h, state.key() if state is not None else None, self._policy.name,
+                          options, dep.actions[picked])
+        for listener in self.choice_listeners:
+            listener(made)
 
     def learner_decides(self, choice: Choice) -> bool:
         """Whether the conflict belongs to a choice point the learner owns (`learning: choices:`)."""

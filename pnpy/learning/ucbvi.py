@@ -176,6 +176,7 @@ class UCBVI:
         shared = _Counts()
         self._stages = [_Counts() for _ in range(H)] if self.stage_counts else [shared] * H
         self._q: list[np.ndarray] = [np.zeros(0) for _ in range(H)]  # Q_h of each pair, last optimisation
+        self._bonus_q: list[np.ndarray] = [np.zeros(0) for _ in range(H)]  # the bonus each Q_h above holds
         self._cap = [float(H - h) for h in range(H)]
         # Q of a pair never tried at stage h.
         self._unseen_q = [self._cap[h] if self.optimistic_init else 0.0 for h in range(H)]
@@ -251,6 +252,22 @@ class UCBVI:
         h = self._check_h(h)
         s = self._check_state(s, "s")
         return self._action_values(h, s, range(self.n_actions), self._q[h])
+
+    def explain(self, h: int, s: int, allowed: Sequence[int]) -> dict[int, tuple[float, float | None, float]]:
+        """What ``act`` weighs at stage h in state s: per action of ``allowed``, (its optimistic Q,
+        the exploration bonus that Q holds (before the cap at H - h; None for an untried pair,
+        whose Q is the untried value), N(s, a) at h). Reads only; no RNG is used."""
+        h = self._check_h(h)
+        s = self._check_state(s, "s")
+        actions = self._check_allowed(allowed)
+        values = self._action_values(h, s, actions, self._q[h])
+        stage, base, bonus = self._stages[h], s * self.n_actions, self._bonus_q[h]
+        out: dict[int, tuple[float, float | None, float]] = {}
+        for a in actions:
+            lp = stage.pair_index.get(base + a)
+            tried = lp is not None and lp < len(bonus)
+            out[a] = (values[a], float(bonus[lp]) if tried else None, self.count(s, a, h))
+        return out
 
     def _action_values(self, h: int, s: int, actions: Iterable[int], q: np.ndarray) -> dict[int, float]:
         """The optimistic Q of each action in s: a tried pair's value, else the untried value."""
@@ -462,6 +479,8 @@ class UCBVI:
         n_pairs = stage.pair_count.size
         best = np.full(n_states_seen, -np.inf)
         if n_pairs == 0:
+            if bonus:
+                self._bonus_q[h] = np.zeros(0)
             return np.zeros(0), best
         counts = stage.pair_count.view()
         v_seen = v_next[stage.entry_next.view()]
@@ -476,7 +495,9 @@ class UCBVI:
         if bonus:
             cap = self._cap[h]
             raw = self._bonus(stage, pairs, weighted, v_seen, expected_v, counts) + cap / (self.sigma * counts)
-            q += np.minimum(self.bonus_scale * raw, cap)
+            added = np.minimum(self.bonus_scale * raw, cap)
+            q += added
+            self._bonus_q[h] = added
             if self.cap_q:  # Azar et al.: no return above H - h (nor above the pair's own bound)
                 np.minimum(q, cap, out=q)
                 if self._bounds:
