@@ -97,6 +97,9 @@ class EngagementMonitor(SinkBase):
         self._open: dict[tuple[str, str], _Segment] = {}
         self._hub: Any = None
         self._listeners: list[Callable[[EngagementRecord], None]] = []
+        self.sample_taps: list[Callable[[list[EngagementSample]], object]] = []
+        """Called with each poll's samples (e.g. a bounded deque's ``extend``: the live viewer's
+        engagement signal); they must be quick and must not raise. Empty: nothing is called."""
         self._warned = False
         self._polled_at = float("-inf")
         self._handlers: dict[type, Callable[[Any], None]] = {
@@ -165,6 +168,9 @@ class EngagementMonitor(SinkBase):
                 self._warned = True
                 log.exception("engagement source %r raised; its samples are lost", self.source)
             return
+        if samples and self.sample_taps:
+            for tap in self.sample_taps:
+                tap(samples)
         if keep and samples and self._open:
             self._distribute(samples)
 
