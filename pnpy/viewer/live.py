@@ -10,6 +10,13 @@ deque of their own. When a deque is full its oldest events are dropped. The feed
 missed in steps: every step begins with a `StepStarted`, so a gap in their numbers is a step
 whose events it never named (``unseen_steps``).
 
+One sink may watch many runs in turn (a museum study runs a tour after another, each on its own
+executor): on each `RunStarted` the sink also appends a `RunMark` (the new executor) to the
+executor's deque, so the feed knows which events belong to the latest run and skips the runs
+that started and ended between two polls (counted: ``unseen_runs``). The choices a learning
+session makes (`pnpy.learning.choices.ChoiceMade`) are appended to a deque of their own by the
+session's ``choice_listeners`` (the deque's ``append``).
+
 `LiveFeed` runs on the server's thread: at each tick it drains the deques, names what the latest
 bare events say (place and transition ids, from the plan; at most ``tail`` of them: the page
 lists the last 40 events), and reads the marking and the running actions from the executor
@@ -24,12 +31,13 @@ from typing import Any
 
 from pnpy.core.executor import ActionEvent, Executor, StepStarted, SubPlanExecutable, TransitionFired
 from pnpy.core.states import EventKind
+from pnpy.learning.choices import ChoiceMade
 from pnpy.runtime.monitors.events import ActionEngagement, ActionError, RunEnded, RunEvent, RunStarted, to_dict
 from pnpy.runtime.monitors.hub import Monitors
 from pnpy.runtime.monitors.sink import SinkBase
 from pnpy.viewer.state import ViewState
 
-__all__ = ["LiveFeed", "LiveSink"]
+__all__ = ["LiveFeed", "LiveSink", "RunMark"]
 
 _KINDS = {
     EventKind.START: ("action_started", None),
@@ -51,17 +59,28 @@ class _Tap:
         self.on_event = queue.append
 
 
+class RunMark:
+    """In the executor's deque: a run started on ``executor`` (the events after it are its own)."""
+
+    __slots__ = ("executor",)
+
+    def __init__(self, executor: Executor) -> None:
+        self.executor = executor
+
+
 class LiveSink(SinkBase):
     """The viewer's monitor sink (see the module docstring); ``maxlen`` bounds the deque."""
 
     wants = frozenset({RunStarted, RunEnded})
 
-    def __init__(self, maxlen: int = 512, notes: int = 4096) -> None:
+    def __init__(self, maxlen: int = 512, notes: int = 4096, choices: int = 32) -> None:
         self.queue: deque[object] = deque(maxlen=maxlen)
         """The executor's bare events (many: one `StepStarted` a step at least)."""
         self.notes: deque[RunEvent] = deque(maxlen=notes)
         """The hub's events (few: the run's start and end, engagement records, errors), kept apart so
         that a flood of bare events never pushes them out."""
+        self.choices: deque[ChoiceMade] = deque(maxlen=choices)
+        """The last choices of a learning session (its ``choice_listeners`` hold ``choices.append``)."""
         self.received = 0
         """Hub events appended so far (the executor's thread writes it, the server's reads it)."""
         self.taken = 0
@@ -96,6 +115,7 @@ class LiveSink(SinkBase):
             self._detach()
             ex.observers.append(self._tap)  # sub-plan executors made from now on copy the list
             self._tapped = ex
+            self.queue.append(RunMark(ex))
 
     def _detach(self) -> None:
         if self._tapped is not None and self._tap in self._tapped.observers:
@@ -159,6 +179,12 @@ class LiveFeed:
         self._since: dict[tuple[str, int], tuple[int, float | None]] = {}
         self._executors: dict[str, Executor] = {}
         self._next: LiveSink | None = None
+        self._current: Executor | None = None
+        """The executor of the latest run whose start the feed saw."""
+        self.unseen_runs = 0
+        """Runs that started and ended between two polls (a study's tours): none of their events named."""
+        self.choices = 6
+        """The frame lists this many of the last choices, newest first."""
         self._anchors: tuple[tuple[int, float], tuple[int, float]] = ((1, 0.0), (1, 0.0))
         """(step, clock time) at the last two polls: the times of steps in between are interpolated."""
 
@@ -179,12 +205,29 @@ class LiveFeed:
         """Take the sink's new events and the executor's snapshot; the page's frame."""
         if self._next is not None:
             self.sink, self._next = self._next, None
-            self.unseen_steps = self._seen = 0
+            self.unseen_steps = self._seen = self.unseen_runs = 0
+            self._current = None
             self.state.reset()
             self._since.clear()
             self._executors.clear()
         sink = self.sink
-        ex = sink.executor
+        notes, bare = sink.drain()
+        # Only the latest run counts: the notes from its RunStarted on, the executor's events from its
+        # RunMark on. A mark missing while a run started was pushed out by that run's own events (the
+        # deque drops its oldest first), so what is left is the newest run's: the sink's executor.
+        started = [i for i, note in enumerate(notes) if type(note) is RunStarted]
+        if started:
+            self.unseen_runs += len(started) - 1
+            notes = notes[started[-1]:]
+        marks = [i for i, event in enumerate(bare) if type(event) is RunMark]
+        if marks:
+            mark = bare[marks[-1]]
+            assert isinstance(mark, RunMark)
+            self._current = mark.executor
+            bare = bare[marks[-1] + 1:]
+        elif started or self._current is None:
+            self._current = sink.executor
+        ex = self._current
         now = sink.now()
         if ex is not None and now is not None:
             # the clock now is the time of the step to come: events of earlier steps get times between
@@ -193,7 +236,6 @@ class LiveFeed:
         if ex is not None:
             for found in _executors_of(ex):  # sub-plans too: their events name their places
                 self._executors[found.path] = found
-        notes, bare = sink.drain()
         for note in notes:
             if type(note) is RunStarted:
                 self._apply(note, now)
@@ -203,13 +245,14 @@ class LiveFeed:
         for note in notes:
             if type(note) is not RunStarted:
                 self._apply(note, now)
-        ex = sink.executor
-        if ex is not None:
+        if ex is not None and self.state.plan in (None, ex.path):  # else a newer run's RunStarted comes next poll
             self._snapshot(ex, now)
         frame = self.state.frame(now if self.state.result is None else self.state.t)
         frame["mode"] = self.mode
         frame["unseen_steps"] = self.unseen_steps
+        frame["unseen_runs"] = self.unseen_runs
         frame["dropped"] = sink.dropped
+        frame["choices"] = [c.to_dict() for c in reversed(list(sink.choices)[-self.choices:])]
         return frame
 
     # -- events ---------------------------------------------------------------------------------
@@ -219,7 +262,7 @@ class LiveFeed:
         kind = type(event)
         if kind is StepStarted:
             assert isinstance(event, StepStarted)
-            root = self.sink.executor
+            root = self._current
             if root is not None and event.plan == root.path:
                 if event.step > self._seen + 1:
                     self.unseen_steps += event.step - self._seen - 1
@@ -253,7 +296,7 @@ class LiveFeed:
                 self._anchors = ((1, event.t), last if last[1] >= event.t else (1, event.t))
                 self._seen = 0
                 self._since.clear()
-                ex = self.sink.executor
+                ex = self._current
                 self._executors = {ex.path: ex} if ex is not None else {}
             if kind in (RunStarted, RunEnded, ActionEngagement, ActionError):
                 state.apply(to_dict(event))

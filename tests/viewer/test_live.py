@@ -16,10 +16,10 @@ def test_the_hub_makes_no_per_step_event_for_the_viewer() -> None:
     sink = LiveSink()
     run = ScriptedRun(two_actions(), [sink])
     hub = run.runner.monitors
-    assert not any(hub.wants(kind) for kind in (StepDone, MarkingChanged, TransitionTaken, ActionStarted))
+    assert not any(hub.sink_wants(kind) for kind in (StepDone, MarkingChanged, TransitionTaken, ActionStarted))
     run.step(20)
     assert [type(e).__name__ for e in sink.notes] == ["RunStarted", "RunEnded"]
-    assert {type(e).__name__ for e in sink.queue} == {"StepStarted", "TransitionFired", "ActionEvent", "PlanEnded"}
+    assert {type(e).__name__ for e in sink.queue} == {"RunMark", "StepStarted", "TransitionFired", "ActionEvent", "PlanEnded"}
     run.close()
     assert sink.closed and sink._tap not in run.runner.executor.observers  # closing takes the tap away
 
