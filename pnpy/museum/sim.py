@@ -13,7 +13,7 @@ from __future__ import annotations
 import random
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 from pnpy.core.clock import VirtualClock
 from pnpy.learning.session import LearningSession, MonitorRecords
@@ -37,6 +37,18 @@ class TourResult:
     actions: int
     engagement_mean: float | None
     seconds: float
+
+
+class TourWatch(Protocol):
+    """What watches the tours as they run (the live viewer: `pnpy.viewer.study.StudyWatch`)."""
+
+    def tour_sinks(self, monitor: EngagementMonitor) -> list[Any]:
+        """Sinks to add to this tour's run (``monitor``: the tour's engagement monitor)."""
+        ...
+
+    def tour_ended(self, result: TourResult, meta: dict[str, Any]) -> None:
+        """The tour is over (``meta``: the study's phase, week and the tour's number of exhibits)."""
+        ...
 
 
 def default_bindings() -> Path:
@@ -66,6 +78,8 @@ class TourSimulator:
         self.dt = dt
         self.max_seconds = max_seconds
         self.bindings: Bindings = load_bindings(bindings or default_bindings())
+        self.watch: TourWatch | None = None
+        """Told of every tour (None: nothing watches, nothing is called)."""
 
     def run_tour(self, plan_name: str, t0: float = 0.0, meta: dict[str, Any] | None = None) -> TourResult:
         """Simulate one tour of `plan_name` starting at simulated time `t0`."""
@@ -80,6 +94,8 @@ class TourSimulator:
         if self.store is not None:
             recorder = EpisodeRecorder(self.store, policy=self.session.policy_name, meta=meta)
             observers.append(recorder)
+        if self.watch is not None:
+            observers.extend(self.watch.tour_sinks(monitor))
         runner = Runner(plan, self.bindings, clock, observers, conditions=kb, meta=meta)
         self.session.engagement = MonitorRecords(monitor)
         self.session.begin_episode(runner.executor, t0, clock=clock.now, owner=recorder)
@@ -89,7 +105,7 @@ class TourSimulator:
             steps = self.session.end_episode(clock.now())
         means = [r.mean for r in monitor.records if r.mean is not None]
         visited = sum(1 for s in steps if s.action == "describeExhibit")
-        return TourResult(
+        tour = TourResult(
             plan_name,
             result.outcome,
             visited,
@@ -97,3 +113,6 @@ class TourSimulator:
             sum(means) / len(means) if means else None,
             clock.now() - t0,
         )
+        if self.watch is not None:
+            self.watch.tour_ended(tour, meta or {})
+        return tour

@@ -23,7 +23,7 @@ import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Protocol
 
 from pnpy.museum.schedule import SchedulePhase, default_schedule
 from pnpy.settings import DEFAULT_SIGMA, PAPER_LEARNER, LearnerConfig
@@ -31,6 +31,33 @@ from pnpy.settings import DEFAULT_SIGMA, PAPER_LEARNER, LearnerConfig
 if TYPE_CHECKING:  # imported where used, so that importing the study stays light
     from pnpy.learning.session import LearningSession
     from pnpy.learning.store import EpisodeStore
+    from pnpy.museum.sim import TourResult
+    from pnpy.runtime.monitors.engagement import EngagementMonitor
+
+
+class StudyWatch(Protocol):
+    """What watches a study as it runs (the live viewer, `pnpy.viewer.study.StudyWatch`): its life
+    and, as `pnpy.museum.sim.TourWatch`, its tours."""
+
+    def study_started(self, session: LearningSession, tours: int, admissible: int | None) -> None:
+        """The study begins: its learning session, how many tours it runs, the admissible pairs."""
+        ...
+
+    def phase_started(self, name: str, policy: str) -> None:
+        """A phase begins, with the policy in force."""
+        ...
+
+    def study_ended(self) -> None:
+        """Every tour ran (the figures and the reference come next)."""
+        ...
+
+    def tour_sinks(self, monitor: EngagementMonitor) -> list[Any]:
+        """Sinks to add to a tour's run (`pnpy.museum.sim.TourWatch`)."""
+        ...
+
+    def tour_ended(self, result: TourResult, meta: dict[str, Any]) -> None:
+        """A tour is over (`pnpy.museum.sim.TourWatch`)."""
+        ...
 
 TOURS_PER_WEEK = 2300 / (103 / 7)
 """The museum's rate in the static deployment: 2,300 tours in 103 days."""
@@ -95,8 +122,9 @@ class StudyResult:
     seconds: float
 
 
-def run_study(cfg: StudyConfig, echo: Callable[[str], None] = print) -> StudyResult:
-    """Run the schedule's phases and write the store, summary.json and the figures into cfg.out."""
+def run_study(cfg: StudyConfig, echo: Callable[[str], None] = print, watch: StudyWatch | None = None) -> StudyResult:
+    """Run the schedule's phases and write the store, summary.json and the figures into cfg.out
+    (``watch``: told of the study, its phases and every tour as they run; `pnpy study --view`)."""
     from pnpy.learning.mdp import load_deployment
     from pnpy.learning.session import LearningSession
     from pnpy.learning.store import EpisodeStore
@@ -127,6 +155,9 @@ def run_study(cfg: StudyConfig, echo: Callable[[str], None] = print) -> StudyRes
         sim = TourSimulator(session, exhibits, model, seed=cfg.seed, store=store)
         phases = cfg.phases()
         bar = _progress(sum(p.tours for p in phases), cfg.progress)
+        if watch is not None:
+            sim.watch = watch
+            watch.study_started(session, sum(p.tours for p in phases), deployment.admissible_pairs())
         models = {cfg.visitor_model: model}
         marks: list[tuple[float, str]] = []
         learned = False
@@ -157,6 +188,8 @@ def run_study(cfg: StudyConfig, echo: Callable[[str], None] = print) -> StudyRes
             else:
                 session.learn = False
                 session.policy_name = "static"
+            if watch is not None:
+                watch.phase_started(phase.name, session.policy_name)
             for i in range(phase.tours):
                 week = week0 + int(i // TOURS_PER_WEEK)
                 t0 = week * 7 * 86400.0 + (i % TOURS_PER_WEEK) * (5 * 6 * 3600.0 / TOURS_PER_WEEK)
@@ -166,6 +199,8 @@ def run_study(cfg: StudyConfig, echo: Callable[[str], None] = print) -> StudyRes
                 bar.update(phase.name)
             week0 += int((phase.tours - 1) // TOURS_PER_WEEK) + 1
         bar.close()
+        if watch is not None:
+            watch.study_ended()
         admissible = deployment.admissible_pairs()
         summary, table = summarise(store, admissible, session.agent.n_visited_pairs)
         figures: list[Path] = []
