@@ -1,0 +1,119 @@
+"""A museum study, seen live by the viewer (`pnpy study --view`).
+
+`StudyWatch` is the study's watch (`pnpy.museum.study.StudyWatch`): one `LiveSink` is added to
+every tour's run (the sink follows each new executor: `pnpy.viewer.live`), the tour's engagement
+monitor gets the watch's sample deque's ``extend`` as a sample tap, the learning session gets the
+sink's choice deque's ``append`` as a choice listener, and each finished tour appends one tuple to
+a deque. On the study's thread that is all: C calls and one tuple a tour, nothing named or
+serialised.
+
+`StudyFeed` is the server's side: the live feed's frame of the tour running now (its plan, which
+changes from tour to tour, its marking, running actions and events), the engagement signal over
+the last ``window`` seconds of simulated time, the study's progress (`StudyProgress`: the weekly
+figures, updated as tours finish), the phase, and the exploration count (the agent's visited
+pairs, read at the poll).
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from typing import TYPE_CHECKING, Any
+
+from pnpy.viewer.live import LiveFeed, LiveSink
+from pnpy.viewer.progress import StudyProgress
+
+if TYPE_CHECKING:
+    from pnpy.core.plan import Plan
+    from pnpy.engagement.base import EngagementSample
+    from pnpy.learning.session import LearningSession
+    from pnpy.museum.sim import TourResult
+    from pnpy.runtime.monitors.engagement import EngagementMonitor
+
+__all__ = ["StudyFeed", "StudyWatch"]
+
+_Tour = tuple[str, int, str | None, int, int | None]
+"""A finished tour: (phase, week, outcome, exhibits described, the tour's exhibits)."""
+
+
+class StudyWatch:
+    """The study's side (see the module docstring); ``samples`` bounds the engagement signal kept."""
+
+    def __init__(self, sink: LiveSink | None = None, samples: int = 2048) -> None:
+        self.sink = sink or LiveSink()
+        self.samples: deque[EngagementSample] = deque(maxlen=samples)
+        self.finished: deque[_Tour] = deque()
+        """Every finished tour not yet taken by the feed (unbounded: the figures need them all)."""
+        self.plans: dict[str, Plan] = {}
+        """The deployment's plans by name (filled when the study starts; the server draws them)."""
+        self.session: LearningSession | None = None
+        self.total = 0
+        self.admissible: int | None = None
+        self.phase: tuple[str, str] | None = None
+        """(name, policy) of the phase running."""
+        self.ended = False
+
+    def study_started(self, session: LearningSession, tours: int, admissible: int | None) -> None:
+        self.session, self.total, self.admissible = session, tours, admissible
+        self.plans.update(session.deployment.plans)
+        session.choice_listeners.append(self.sink.choices.append)
+
+    def phase_started(self, name: str, policy: str) -> None:
+        self.phase = (name, policy)
+
+    def study_ended(self) -> None:
+        self.ended = True
+
+    def tour_sinks(self, monitor: EngagementMonitor) -> list[Any]:
+        monitor.sample_taps.append(self.samples.extend)
+        return [self.sink]
+
+    def tour_ended(self, result: TourResult, meta: dict[str, Any]) -> None:
+        week = meta.get("week")
+        n_ex = meta.get("exhibits")
+        self.finished.append((str(meta.get("phase")), week if isinstance(week, int) else 0, result.outcome,
+                              result.exhibits, n_ex if isinstance(n_ex, int) else None))
+
+
+class StudyFeed(LiveFeed):
+    """Frames of a study for the server (see the module docstring); ``window``: seconds of signal."""
+
+    def __init__(self, watch: StudyWatch, window: float = 300.0, **options: Any) -> None:
+        super().__init__(watch.sink, **options)
+        self.study = watch
+        self.window = window
+        self.progress = StudyProgress()
+
+    def poll(self) -> dict[str, Any]:
+        frame = super().poll()
+        watch = self.study
+        try:
+            while True:
+                self.progress.add(*watch.finished.popleft())
+        except IndexError:
+            pass
+        now = frame.get("t")
+        frame["samples"] = self._signal(now)
+        frame["window"] = self.window
+        session = watch.session
+        phase = watch.phase
+        frame["study"] = {
+            **self.progress.figures(),
+            "total": watch.total,
+            "phase": phase[0] if phase else None,
+            "policy": phase[1] if phase else None,
+            "explored": session.agent.n_visited_pairs if session is not None else 0,
+            "admissible": watch.admissible,
+            "ended": watch.ended,
+        }
+        return frame
+
+    def _signal(self, now: float | None) -> list[list[float | None]]:
+        """The samples of the last ``window`` seconds up to ``now``, as [t, value] (value None: unknown)."""
+        if now is None:
+            return []
+        start = now - self.window
+        out = []
+        for s in list(self.study.samples):  # one C-level copy
+            if start <= s.t <= now:
+                out.append([round(s.t, 2), None if s.value is None else round(s.value, 3)])
+        return out
