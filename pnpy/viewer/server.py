@@ -5,6 +5,10 @@ Routes (all GET): ``/`` the page, ``/static/<file>`` its script and style (packa
 replay's positions), ``/plan.svg`` the drawing, ``/api/frame?at=K`` one frame (a replay's
 position K; a live run's latest), ``/api/stream`` the live frames as server-sent events, and
 ``/api/stats`` the counters (clients, frames sent and dropped, steps the live feed did not see).
+A server given ``plans`` (a study: each tour runs one of the deployment's plans) also answers
+``/api/plan?name=N`` and ``/plan.svg?name=N`` for each of them (drawn once, off the loop, then
+kept); ``/api/plan`` lists their names (``plans``), so the page switches drawings when a frame's
+plan is another.
 
 Live: every ``interval`` seconds the server's loop polls the feed (`LiveFeed.poll`: draining the
 sink, reading the executor's snapshot), serialises the frame once, and offers it to every
@@ -18,6 +22,7 @@ import asyncio
 import json
 import logging
 import threading
+from collections.abc import Mapping
 from importlib import resources
 from typing import TYPE_CHECKING, Any
 
@@ -25,6 +30,8 @@ from pnpy.viewer import DEFAULT_HOST, DEFAULT_PORT
 
 if TYPE_CHECKING:
     from aiohttp import web
+
+    from pnpy.core.plan import Plan
 
 __all__ = ["DEFAULT_HOST", "DEFAULT_PORT", "ViewerServer"]
 
@@ -59,8 +66,12 @@ class ViewerServer:
         port: int = DEFAULT_PORT,
         interval: float = 0.1,
         client_queue: int = 4,
+        plans: Mapping[str, Plan] | None = None,
     ) -> None:
         self.feed = feed
+        self.plans = plans
+        """More plans the page may ask for by name (read at each request: it may fill later)."""
+        self._drawn: dict[str, tuple[dict[str, Any], str | None]] = {}
         self.info = {**info, "mode": feed.mode, "svg": svg is not None}
         if feed.mode == "replay":
             self.info.update(positions=feed.positions, steps=list(feed.steps))
@@ -218,17 +229,38 @@ class ViewerServer:
 
         return web.Response(text=self._statics[name], content_type=STATIC_FILES[name], headers={"Cache-Control": "no-cache"})
 
+    async def _drawing(self, request: web.Request) -> tuple[dict[str, Any], str | None]:
+        """(info, svg) of the plan ``?name=`` names (404 for a name not among ``plans``), else the first."""
+        from aiohttp import web
+
+        names = sorted(self.plans or ())
+        name = request.query.get("name")
+        if name is None or (name == self.info.get("plan") and name not in self._drawn):
+            return {**self.info, "plans": names}, self.svg
+        plan = (self.plans or {}).get(name)
+        if plan is None:
+            raise web.HTTPNotFound(text=f"no plan {name!r}")
+        if name not in self._drawn:
+            from pnpy.viewer.drawing import plan_info, plan_svg
+
+            svg = await asyncio.get_running_loop().run_in_executor(None, plan_svg, plan)  # dot: off the loop
+            self._drawn[name] = ({**plan_info(plan), "mode": self.feed.mode, "svg": svg is not None}, svg)
+        info, svg = self._drawn[name]
+        return {**info, "plans": names}, svg
+
     async def _plan(self, request: web.Request) -> web.StreamResponse:
         from aiohttp import web
 
-        return web.json_response(self.info)
+        info, _ = await self._drawing(request)
+        return web.json_response(info)
 
     async def _svg(self, request: web.Request) -> web.StreamResponse:
         from aiohttp import web
 
-        if self.svg is None:
+        _, svg = await self._drawing(request)
+        if svg is None:
             raise web.HTTPNotFound(text="no drawing: Graphviz (dot) is missing or the plan was not found")
-        return web.Response(text=self.svg, content_type="image/svg+xml")
+        return web.Response(text=svg, content_type="image/svg+xml")
 
     async def _frame(self, request: web.Request) -> web.StreamResponse:
         from aiohttp import web

@@ -4,7 +4,8 @@
 
 const SVG_NS = "http://www.w3.org/2000/svg";
 const view = { info: null, frame: null, frames: 0, nodes: {}, places: {}, transitions: {}, firedStep: -1,
-               playing: false, timer: null };
+               playing: false, timer: null, plansDrawn: [], switching: null, pending: null, weeksSeen: [],
+               unknown: {} };
 window.pnpyView = view;
 
 function $(id) { return document.getElementById(id); }
@@ -29,16 +30,23 @@ function tokensText(n) { return n <= 3 ? "\u25cf".repeat(n) : String(n); }
 
 // -- the drawing ------------------------------------------------------------------------------
 
-async function loadPlan() {
-  const info = await (await fetch("/api/plan")).json();
+// name: one of the plans the server lists (a study's tours run several); none: the server's own
+async function loadPlan(name) {
+  const query = name ? "?name=" + encodeURIComponent(name) : "";
+  const answer = await fetch("/api/plan" + query);
+  if (!answer.ok) throw new Error("no plan " + name);
+  const info = await answer.json();
+  const svg = info.svg ? await (await fetch("/plan.svg" + query)).text() : null;
   view.info = info;
+  view.nodes = {}; view.places = {}; view.transitions = {}; view.firedStep = -1;
+  if (info.plan) view.plansDrawn.push(info.plan);
   $("plan-name").textContent = info.plan ? info.plan + (info.source ? " (" + info.source + ")" : "") : "";
   $("mode").textContent = info.mode;
   for (const p of info.places) view.places[p.node] = p;
   for (const t of info.transitions) view.transitions[t.node] = t;
   const net = $("net");
-  if (info.svg) {
-    net.innerHTML = await (await fetch("/plan.svg")).text();
+  if (svg) {
+    net.innerHTML = svg;
     widen(net.querySelector("svg"), 26);
     for (const g of net.querySelectorAll("g.node")) {
       const title = g.querySelector("title");
@@ -141,7 +149,23 @@ function drawEngagement(frame) {
     parts.push(svgEl("rect", { class: "band-" + level, x: 0, y: y(hi), width: W, height: y(lo) - y(hi) }));
     parts.push(svgEl("text", { class: "band-label", x: 2, y: y(hi) + 10 }, level));
   }
-  const known = records.filter((r) => r.mean !== null && r.mean !== undefined);
+  let known = records.filter((r) => r.mean !== null && r.mean !== undefined);
+  const samples = frame.samples;
+  if (samples && frame.t !== null) {  // a study: the signal of the last minutes, the means over it
+    const t1 = frame.t, t0 = t1 - frame.window;
+    const x = (t) => left + (W - left - 4) * (Math.max(t, t0) - t0) / (t1 - t0);
+    let path = "";
+    for (const [t, v] of samples) if (v !== null) path += (path ? " L" : "M") + x(t).toFixed(1) + " " + y(v).toFixed(1);
+    if (path) parts.push(svgEl("path", { class: "signal", d: path }));
+    parts.push(svgEl("text", { class: "band-label", x: W - 2, y: H - 2, "text-anchor": "end" },
+                     "last " + Math.round(frame.window / 60) + " min: " + samples.length + " samples"));
+    known = known.filter((r) => r.ended_at >= t0);
+    for (const r of known) {
+      parts.push(svgEl("line", { class: "mean-line", x1: x(r.started_at), x2: Math.max(x(r.ended_at), x(r.started_at) + 2),
+                                 y1: y(r.mean), y2: y(r.mean) }));
+    }
+    known = [];
+  }
   if (known.length) {
     const t0 = Math.min(...known.map((r) => r.started_at));
     const t1 = Math.max(...known.map((r) => r.ended_at), t0 + 1e-9);
@@ -164,7 +188,99 @@ function drawEngagement(frame) {
   $("means").querySelector("tbody").replaceChildren(...rows);
 }
 
+// -- a study: its weekly figures, and the choices -------------------------------------------
+
+const PHASE_COLOURS = ["#607d8b", "#1565c0", "#2e7d32", "#8e24aa", "#ef6c00", "#00838f"];
+
+function weeklyPlot(svg, weeks, key, top, colour, label) {
+  const W = 600, H = 110, left = 34, bottom = 14;
+  const parts = [];
+  const y = (v) => H - bottom - (H - bottom - 6) * v / top;
+  for (const f of [0, 0.5, 1]) {
+    parts.push(svgEl("line", { class: "grid", x1: left, x2: W, y1: y(f * top), y2: y(f * top) }));
+    parts.push(svgEl("text", { class: "axis", x: left - 3, y: y(f * top) + 3, "text-anchor": "end" },
+                     key === "completion_rate" ? Math.round(100 * f * top) + "%" : (f * top).toFixed(1)));
+  }
+  const n = Math.max(weeks.length, 8), step = (W - left) / n;
+  weeks.forEach((w, i) => {
+    const v = w[key];
+    if (v === null || v === undefined) return;
+    parts.push(svgEl("rect", { class: "week", "data-week": w.week, "data-phase": w.phase, fill: colour(w.phase),
+                               x: left + i * step + 1, width: Math.max(step - 2, 1), y: y(v), height: y(0) - y(v) },));
+  });
+  parts.push(svgEl("text", { class: "axis", x: left, y: H - 2 }, label + " (week " + (weeks.length ? weeks[0].week : 0) +
+                   " to " + (weeks.length ? weeks[weeks.length - 1].week : 0) + ")"));
+  svg.replaceChildren(...parts);
+}
+
+function drawStudy(frame) {
+  const study = frame.study;
+  $("study-panel").hidden = !study;
+  if (!study) return;
+  const names = Object.keys(study.phases);
+  const colour = (phase) => PHASE_COLOURS[Math.max(0, names.indexOf(phase)) % PHASE_COLOURS.length];
+  const explored = study.admissible ? study.explored + " of " + study.admissible + " admissible pairs" : study.explored + " pairs";
+  $("study-status").textContent = "tour " + study.tours + " of " + study.total + (study.ended ? " (the study ended)" : "") +
+    " · phase " + (study.phase || "–") + " (policy " + (study.policy || "–") + ") · explored " + explored +
+    (frame.unseen_runs ? " · tours not drawn: " + frame.unseen_runs : "");
+  const weeks = study.weeks;
+  const top = Math.max(1, ...weeks.map((w) => w.exhibits_mean || 0));
+  weeklyPlot($("weekly-exhibits"), weeks, "exhibits_mean", Math.ceil(top), colour, "exhibits described per tour, by week");
+  weeklyPlot($("weekly-completion"), weeks, "completion_rate", 1, colour, "full-tour completion, by week");
+  if (view.weeksSeen[view.weeksSeen.length - 1] !== weeks.length) view.weeksSeen.push(weeks.length);
+  const rows = names.map((name) => {
+    const p = study.phases[name];
+    const tr = el("tr", { "data-phase": name });
+    const key = el("td", {});
+    key.appendChild(el("span", { class: "swatch", style: "background:" + colour(name) }));
+    key.appendChild(document.createTextNode(name));
+    tr.appendChild(key);
+    tr.appendChild(el("td", {}, String(p.tours)));
+    tr.appendChild(el("td", {}, p.exhibits_mean === null ? "–" : p.exhibits_mean.toFixed(2)));
+    tr.appendChild(el("td", {}, p.completion_rate === null ? "–" : (100 * p.completion_rate).toFixed(1) + "%"));
+    return tr;
+  });
+  $("phases").querySelector("tbody").replaceChildren(...rows);
+}
+
+function number(x, digits) { return x === null || x === undefined ? "–" : x.toFixed(digits); }
+
+function drawChoices(frame) {
+  const choices = frame.choices || [];
+  $("choices-panel").hidden = !choices.length;
+  $("choices").replaceChildren(...choices.map((c) => {
+    const li = el("li", { "data-policy": c.policy, "data-taken": c.taken });
+    li.appendChild(el("div", { class: "choice-head" }, c.plan + " h=" + c.h + " · " + c.policy + " took " + c.taken +
+                      " (" + seconds(c.t) + " s)"));
+    if (c.state) li.appendChild(el("div", { class: "state" }, c.state));
+    const table = el("table", { class: "options" });
+    const head = el("tr", {});
+    for (const h of ["C_s", "Q", "bonus", "N"]) head.appendChild(el("th", {}, h));
+    table.appendChild(head);
+    for (const o of c.options) {
+      const tr = el("tr", { class: o.action === c.taken ? "taken" : "", "data-action": o.action });
+      tr.appendChild(el("td", {}, (o.action === c.taken ? "\u2192 " : "") + o.action));
+      tr.appendChild(el("td", {}, number(o.q, 2)));
+      tr.appendChild(el("td", {}, o.q !== null && o.bonus === null ? "untried" : number(o.bonus, 2)));
+      tr.appendChild(el("td", {}, number(o.count, o.count !== null && o.count % 1 ? 1 : 0)));
+      table.appendChild(tr);
+    }
+    li.appendChild(table);
+    return li;
+  }));
+}
+
 function draw(frame) {
+  if (frame.plan && frame.plan !== view.info.plan && !view.unknown[frame.plan]) {
+    view.pending = frame;  // another tour's plan: draw it first, then the latest frame
+    if (!view.switching) {
+      const name = frame.plan;
+      view.switching = loadPlan(name).catch(() => { view.unknown[name] = true; })
+        .then(() => { view.switching = null; if (view.pending) draw(view.pending); });
+    }
+    return;
+  }
+  view.pending = null;
   view.frame = frame;
   view.frames += 1;
   $("step").textContent = frame.step;
@@ -179,6 +295,8 @@ function draw(frame) {
   drawRunning(frame);
   drawEvents(frame);
   drawEngagement(frame);
+  drawStudy(frame);
+  drawChoices(frame);
   if (frame.mode === "replay") {
     $("slider").value = frame.position;
     $("position").textContent = "position " + (frame.position + 1) + " of " + frame.positions + ", step " + frame.step;
