@@ -3,10 +3,14 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
+from typing import Any
 
 from pnpy.cli.common import UsageError
+from pnpy.cli.view import port_number
 from pnpy.settings import POLICIES
+from pnpy.viewer import DEFAULT_HOST, DEFAULT_PORT
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -50,6 +54,9 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p.add_argument("--no-figures", action="store_true")
     p.add_argument("--no-reference", action="store_true", help="skip the best-fixed-policy reference row")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--view", nargs="?", const=DEFAULT_PORT, type=port_number, metavar="PORT",
+                   help=f"watch the study live in a web page on 127.0.0.1:PORT (default {DEFAULT_PORT}; 0: any free port),"
+                   " served until Ctrl-C after the study (docs/viewer.md)")
     p.set_defaults(func=cmd_study)
 
     r = sub.add_parser("report", help="table and figures from any episode store")
@@ -93,14 +100,39 @@ def cmd_study(args: argparse.Namespace) -> int:
         schedule=schedule,
         memory=args.memory,
     )
-    result = run_study(cfg)
-    print(result.table)
-    s = result.summary
-    print(f"\n{sum(p['tours'] for p in s['phases'].values())} tours in {result.seconds:.1f} s ({s['tours_per_second']} tours/s)")
-    print(f"wrote {result.store}, {Path(args.out) / 'summary.json'}")
-    for f in result.figures:
-        print(f"wrote {f}")
+    watch, server = _start_viewer(args.view) if args.view is not None else (None, None)
+    try:
+        result = run_study(cfg, watch=watch)
+        print(result.table)
+        s = result.summary
+        tours = sum(p["tours"] for p in s["phases"].values())
+        print(f"\n{tours} tours in {result.seconds:.1f} s ({s['tours_per_second']} tours/s)")
+        print(f"wrote {result.store}, {Path(args.out) / 'summary.json'}")
+        for f in result.figures:
+            print(f"wrote {f}", flush=True)
+        if server is not None:
+            from pnpy.cli.view import wait_forever
+
+            print(f"pnpy study: the study ended; the viewer shows its end at {server.url} until Ctrl-C", file=sys.stderr,
+                  flush=True)
+            wait_forever()
+    finally:
+        if server is not None:
+            server.stop()
     return 0
+
+
+def _start_viewer(port: int) -> tuple[Any, Any]:
+    """The study's watch and the live viewer's server, started (a port in use: a `UsageError`)."""
+    from pnpy.cli.view import need_aiohttp, start_viewer
+
+    need_aiohttp("--view")
+    from pnpy.viewer.study import StudyFeed, StudyWatch
+
+    watch = StudyWatch()
+    server = start_viewer(StudyFeed(watch), None, DEFAULT_HOST, port, option="--view", plans=watch.plans)
+    print(f"pnpy study: live viewer at {server.url}", file=sys.stderr, flush=True)
+    return watch, server
 
 
 def cmd_report(args: argparse.Namespace) -> int:
