@@ -81,6 +81,8 @@ class LiveSink(SinkBase):
         that a flood of bare events never pushes them out."""
         self.choices: deque[ChoiceMade] = deque(maxlen=choices)
         """The last choices of a learning session (its ``choice_listeners`` hold ``choices.append``)."""
+        self.runs = 0
+        """Runs started so far (the executor's thread writes it)."""
         self.received = 0
         """Hub events appended so far (the executor's thread writes it, the server's reads it)."""
         self.taken = 0
@@ -105,6 +107,7 @@ class LiveSink(SinkBase):
 
     def on_event(self, event: Any) -> None:
         if type(event) is RunStarted:
+            self.runs += 1
             self._attach()
         self.notes.append(event)
         self.received += 1
@@ -183,6 +186,8 @@ class LiveFeed:
         """The executor of the latest run whose start the feed saw."""
         self.unseen_runs = 0
         """Runs that started and ended between two polls (a study's tours): none of their events named."""
+        self._shown = 0
+        """Runs whose start the feed applied."""
         self.choices = 6
         """The frame lists this many of the last choices, newest first."""
         self._anchors: tuple[tuple[int, float], tuple[int, float]] = ((1, 0.0), (1, 0.0))
@@ -205,7 +210,7 @@ class LiveFeed:
         """Take the sink's new events and the executor's snapshot; the page's frame."""
         if self._next is not None:
             self.sink, self._next = self._next, None
-            self.unseen_steps = self._seen = self.unseen_runs = 0
+            self.unseen_steps = self._seen = self.unseen_runs = self._shown = 0
             self._current = None
             self.state.reset()
             self._since.clear()
@@ -217,8 +222,9 @@ class LiveFeed:
         # deque drops its oldest first), so what is left is the newest run's: the sink's executor.
         started = [i for i, note in enumerate(notes) if type(note) is RunStarted]
         if started:
-            self.unseen_runs += len(started) - 1
+            self._shown += 1
             notes = notes[started[-1]:]
+        self.unseen_runs = max(0, sink.runs - self._shown)
         marks = [i for i, event in enumerate(bare) if type(event) is RunMark]
         if marks:
             mark = bare[marks[-1]]

@@ -10,8 +10,9 @@ serialised.
 `StudyFeed` is the server's side: the live feed's frame of the tour running now (its plan, which
 changes from tour to tour, its marking, running actions and events), the engagement signal over
 the last ``window`` seconds of simulated time, the study's progress (`StudyProgress`: the weekly
-figures, updated as tours finish), the phase, and the exploration count (the agent's visited
-pairs, read at the poll).
+figures, updated as tours finish), the phase, and the exploration count: the (state, action)
+pairs the tours took, as the report counts them (and the agent's own count, which includes
+the evidence it shares between states, read at the poll).
 """
 
 from __future__ import annotations
@@ -31,8 +32,8 @@ if TYPE_CHECKING:
 
 __all__ = ["StudyFeed", "StudyWatch"]
 
-_Tour = tuple[str, int, str | None, int, int | None]
-"""A finished tour: (phase, week, outcome, exhibits described, the tour's exhibits)."""
+_Tour = tuple[str, int, str | None, int, int | None, frozenset[tuple[str, str]]]
+"""A finished tour: (phase, week, outcome, exhibits described, the tour's exhibits, its (state, action) pairs)."""
 
 
 class StudyWatch:
@@ -70,8 +71,10 @@ class StudyWatch:
     def tour_ended(self, result: TourResult, meta: dict[str, Any]) -> None:
         week = meta.get("week")
         n_ex = meta.get("exhibits")
+        episode = self.session.last_episode if self.session is not None else None
+        pairs = frozenset((step.state.key(), step.action) for step in episode.steps) if episode is not None else frozenset()
         self.finished.append((str(meta.get("phase")), week if isinstance(week, int) else 0, result.outcome,
-                              result.exhibits, n_ex if isinstance(n_ex, int) else None))
+                              result.exhibits, n_ex if isinstance(n_ex, int) else None, pairs))
 
 
 class StudyFeed(LiveFeed):
@@ -82,13 +85,17 @@ class StudyFeed(LiveFeed):
         self.study = watch
         self.window = window
         self.progress = StudyProgress()
+        self.explored: set[tuple[str, str]] = set()
+        """The (state, action) pairs the finished tours took (the report's exploration count)."""
 
     def poll(self) -> dict[str, Any]:
         frame = super().poll()
         watch = self.study
         try:
             while True:
-                self.progress.add(*watch.finished.popleft())
+                *tour, pairs = watch.finished.popleft()
+                self.progress.add(*tour)
+                self.explored |= pairs
         except IndexError:
             pass
         now = frame.get("t")
@@ -101,7 +108,8 @@ class StudyFeed(LiveFeed):
             "total": watch.total,
             "phase": phase[0] if phase else None,
             "policy": phase[1] if phase else None,
-            "explored": session.agent.n_visited_pairs if session is not None else 0,
+            "explored": len(self.explored),
+            "agent_pairs": session.agent.n_visited_pairs if session is not None else 0,
             "admissible": watch.admissible,
             "ended": watch.ended,
         }

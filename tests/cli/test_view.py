@@ -129,3 +129,32 @@ def test_run_view_serves_the_live_run_and_then_its_end(tmp_path: Path) -> None:
         code, out, err = stop(proc)
     assert code == 0, err
     assert "goal reached: goal" in out
+
+
+def test_study_view_serves_the_study_and_then_its_end(tmp_path: Path) -> None:
+    proc = serve("study", "--out", str(tmp_path / "study"), "--static", "40", "--learning", "40", "--evaluation", "0",
+                 "--verification", "0", "--no-figures", "--no-reference", "--quiet", "--view", "0")
+    try:
+        url = url_from(proc.stderr, r"live viewer at (http://127\.0\.0\.1:\d+/)")
+        assert get_json(url + "api/plan")["mode"] == "live"
+        url_from(proc.stderr, r"the study ended; the viewer shows its end at (\S+) until Ctrl-C")
+        frame = get_json(url + "api/frame")
+        study = frame["study"]
+        assert isinstance(study, dict) and study["ended"] and study["tours"] == study["total"] == 80
+        assert [w["phase"] for w in study["weeks"]] == ["static", "learning"]
+        plans = get_json(url + "api/plan")["plans"]
+        assert isinstance(plans, list) and frame["plan"] in plans
+        drawn = get_json(url + f"api/plan?name={frame['plan']}")
+        assert drawn["plan"] == frame["plan"] and drawn["places"]
+    finally:
+        code, out, err = stop(proc)
+    assert code == 0, err
+    assert "80 tours in" in out
+
+
+def test_study_view_on_a_port_in_use_runs_nothing(tmp_path: Path, busy_port: int) -> None:
+    out = tmp_path / "study"
+    res = run_cli("study", "--out", str(out), "--static", "5", "--learning", "0", "--quiet", "--view", str(busy_port))
+    assert res.code == 2
+    assert one_line(res.err).startswith(f"pnpy study: --view {busy_port}: cannot serve on 127.0.0.1:{busy_port}")
+    assert not out.exists()

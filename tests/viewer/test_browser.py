@@ -1,19 +1,22 @@
-"""The viewer's page in a real headless Chromium (over CDP): it follows a scripted live run and
-replays a log. Screenshots go to the test's folder (and $PNPY_VIEWER_SCREENSHOTS)."""
+"""The viewer's page in a real headless Chromium (over CDP): it follows a scripted live run,
+replays a log, and watches a small museum study. Screenshots go to the test's folder (and $PNPY_VIEWER_SCREENSHOTS)."""
 
 from __future__ import annotations
 
 import asyncio
 import json
+import threading
 from pathlib import Path
 
 import pytest
 
+from pnpy.museum.study import StudyConfig, run_study
 from pnpy.runtime.monitors.jsonl import JsonlLog
 from pnpy.viewer.drawing import plan_info, plan_svg
 from pnpy.viewer.live import LiveFeed, LiveSink
 from pnpy.viewer.replay import ReplayFeed, read_log
 from pnpy.viewer.server import ViewerServer
+from pnpy.viewer.study import StudyFeed, StudyWatch
 from tests.helpers.browser import Chromium, Page, chromium_path
 from tests.helpers.viewer import ScriptedRun, two_actions
 
@@ -121,4 +124,53 @@ def test_replay_page_steps_through_a_log(tmp_path: Path, shots: Path) -> None:
             await page.wait_for("document.getElementById('play').textContent === 'Play'")  # it stops at the end
 
     with ViewerServer(feed, plan_info(plan), plan_svg(plan), port=0) as server:
+        asyncio.run(scenario(server))
+
+
+def test_study_page_switches_plans_grows_the_weekly_figures_and_shows_choices(tmp_path: Path, shots: Path) -> None:
+    watch = StudyWatch()
+    cfg = StudyConfig(out=tmp_path / "study", static=160, learning=160, evaluation=0, verification=0, figures=False,
+                      progress=False, reference=False)
+    study = threading.Thread(target=run_study, args=(cfg,), kwargs={"echo": lambda _: None, "watch": watch})
+    view = "window.pnpyView"
+
+    async def scenario(server: ViewerServer) -> None:
+        async with Chromium(tmp_path) as browser:
+            page = await browser.open(server.url)
+            await page.wait_for(f"{view}.frames > 0")
+            study.start()  # the page watches from the first tour on
+            await page.wait_for(f"{view}.frame.study && {view}.frame.study.weeks.length >= 2", timeout=120)
+            await page.screenshot(shots / "study-live.png")
+            await page.wait_for(f"{view}.frame.study.ended", timeout=120)
+            study.join()
+            await page.screenshot(shots / "study-end.png")
+            drawn = await page.evaluate(f"{view}.plansDrawn")
+            assert len(set(drawn)) >= 2, drawn  # the page switched drawings as tours of other plans ran
+            assert set(drawn) <= set(watch.plans)
+            assert await page.evaluate(f"{view}.info.plan") == await page.evaluate(f"{view}.frame.plan")
+            assert await page.evaluate("document.querySelectorAll('#net g.node').length") > 0
+            weeks = await page.evaluate(f"{view}.weeksSeen")
+            assert weeks == sorted(weeks) and weeks[-1] == 4 and len(weeks) >= 3, weeks  # grew as tours finished
+            bars = await page.evaluate(
+                "JSON.stringify([...document.querySelectorAll('#weekly-exhibits rect.week')].map((r) => r.dataset.phase))")
+            assert json.loads(bars) == ["static", "static", "learning", "learning"]
+            rows = await page.evaluate(
+                "JSON.stringify([...document.querySelectorAll('#phases tbody tr')].map((tr) => tr.dataset.phase))")
+            assert json.loads(rows) == ["static", "learning"]
+            assert "tour 320 of 320" in await page.evaluate("document.getElementById('study-status').textContent")
+            assert await page.evaluate("document.querySelector('#engagement path.signal') !== null")
+            # the choice panel: C_s with Q, bonus and count, the option taken marked
+            assert await page.evaluate("document.getElementById('choices-panel').hidden") is False
+            head = await page.evaluate("[...document.querySelectorAll('#choices li:first-child th')].map((th) => th.textContent)")
+            assert head == ["C_s", "Q", "bonus", "N"]
+            first = json.loads(await page.evaluate(
+                "JSON.stringify([...document.querySelectorAll('#choices li:first-child tr[data-action]')]"
+                ".map((tr) => [tr.className, ...[...tr.children].map((td) => td.textContent)]))"))
+            assert sum(row[0] == "taken" for row in first) == 1
+            for _, action, q, bonus, count in first:
+                float(q), float(count)  # numbers, as UCBVI weighed them
+                assert bonus == "untried" or float(bonus) >= 0
+            assert "ucbvi took" in await page.evaluate("document.querySelector('#choices li .choice-head').textContent")
+
+    with ViewerServer(StudyFeed(watch), plan_info(None), None, port=0, plans=watch.plans) as server:
         asyncio.run(scenario(server))

@@ -154,8 +154,13 @@ function drawEngagement(frame) {
   if (samples && frame.t !== null) {  // a study: the signal of the last minutes, the means over it
     const t1 = frame.t, t0 = t1 - frame.window;
     const x = (t) => left + (W - left - 4) * (Math.max(t, t0) - t0) / (t1 - t0);
-    let path = "";
-    for (const [t, v] of samples) if (v !== null) path += (path ? " L" : "M") + x(t).toFixed(1) + " " + y(v).toFixed(1);
+    let path = "", last = null;
+    for (const [t, v] of samples) {  // a gap (no face in view, between tours) breaks the line
+      if (v === null) { last = null; continue; }
+      path += (last === null || t - last > 5 ? " M" : " L") + x(t).toFixed(1) + " " + y(v).toFixed(1);
+      last = t;
+    }
+    path = path.trim();
     if (path) parts.push(svgEl("path", { class: "signal", d: path }));
     parts.push(svgEl("text", { class: "band-label", x: W - 2, y: H - 2, "text-anchor": "end" },
                      "last " + Math.round(frame.window / 60) + " min: " + samples.length + " samples"));
@@ -216,6 +221,7 @@ function weeklyPlot(svg, weeks, key, top, colour, label) {
 function drawStudy(frame) {
   const study = frame.study;
   $("study-panel").hidden = !study;
+  document.body.classList.toggle("study", !!study);
   if (!study) return;
   const names = Object.keys(study.phases);
   const colour = (phase) => PHASE_COLOURS[Math.max(0, names.indexOf(phase)) % PHASE_COLOURS.length];
