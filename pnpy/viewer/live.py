@@ -6,7 +6,9 @@ The executor's thread pays for one thing only: appending each event to a bounded
 sinks publish: `ActionEngagement`, `ActionError`), so the hub makes no per-step event for it; on
 `RunStarted` it puts a tap among the executor's observers, which appends the executor's own bare
 events (`StepStarted`, `TransitionFired`, `ActionEvent`), objects the executor makes anyway, to a
-deque of their own. When a deque is full its oldest events are dropped. The feed counts what it
+deque of their own. (The hub hands every sink each event some sink wants: where another sink
+wants one a step, as a study's engagement monitor wants `StepDone`, the sink's ``on_event``
+returns after one type check.) When a deque is full its oldest events are dropped. The feed counts what it
 missed in steps: every step begins with a `StepStarted`, so a gap in their numbers is a step
 whose events it never named (``unseen_steps``).
 
@@ -27,6 +29,7 @@ never leaves a wrong marking on the page.
 from __future__ import annotations
 
 from collections import deque
+from itertools import repeat
 from typing import Any
 
 from pnpy.core.executor import ActionEvent, Executor, StepStarted, SubPlanExecutable, TransitionFired
@@ -48,6 +51,10 @@ _KINDS = {
     EventKind.INTERRUPT: ("action_interrupted", None),
 }
 """Bare action events -> (the log's event name, status); ERROR comes as the hub's `ActionError`."""
+
+
+_NOTED = frozenset({RunStarted, RunEnded, ActionEngagement, ActionError})
+"""The hub's events the sink keeps (the hub gives every sink every event some sink wants)."""
 
 
 class _Tap:
@@ -106,7 +113,10 @@ class LiveSink(SinkBase):
         self.hub = hub
 
     def on_event(self, event: Any) -> None:
-        if type(event) is RunStarted:
+        kind = type(event)
+        if kind not in _NOTED:  # what other sinks want (a study's engagement monitor: StepDone each step)
+            return
+        if kind is RunStarted:
             self.runs += 1
             self._attach()
         self.notes.append(event)
@@ -141,14 +151,9 @@ class LiveSink(SinkBase):
 
 
 def _take(queue: deque[Any]) -> list[Any]:
-    """Pop what ``queue`` holds now (at most its size: a producer cannot keep this loop going)."""
-    out = []
-    try:
-        for _ in range(queue.maxlen or len(queue)):
-            out.append(queue.popleft())
-    except IndexError:
-        pass
-    return out
+    """Pop what ``queue`` holds now, oldest first (as many as it held when asked: a producer cannot
+    keep this going); the pops run in C (``map`` over the deque's own ``popleft``)."""
+    return list(map(deque.popleft, repeat(queue, len(queue))))
 
 
 def _executors_of(root: Executor) -> list[Executor]:
@@ -188,6 +193,8 @@ class LiveFeed:
         """Runs that started and ended between two polls (a study's tours): none of their events named."""
         self._shown = 0
         """Runs whose start the feed applied."""
+        self._runs = 0
+        """The sink's count of runs at the last poll (no new run: no mark to look for)."""
         self.choices = 6
         """The frame lists this many of the last choices, newest first."""
         self._anchors: tuple[tuple[int, float], tuple[int, float]] = ((1, 0.0), (1, 0.0))
@@ -210,12 +217,13 @@ class LiveFeed:
         """Take the sink's new events and the executor's snapshot; the page's frame."""
         if self._next is not None:
             self.sink, self._next = self._next, None
-            self.unseen_steps = self._seen = self.unseen_runs = self._shown = 0
+            self.unseen_steps = self._seen = self.unseen_runs = self._shown = self._runs = 0
             self._current = None
             self.state.reset()
             self._since.clear()
             self._executors.clear()
         sink = self.sink
+        runs = sink.runs  # before draining: a run that starts after this has its mark looked for next time
         notes, bare = sink.drain()
         # Only the latest run counts: the notes from its RunStarted on, the executor's events from its
         # RunMark on. A mark missing while a run started was pushed out by that run's own events (the
@@ -225,7 +233,8 @@ class LiveFeed:
             self._shown += 1
             notes = notes[started[-1]:]
         self.unseen_runs = max(0, sink.runs - self._shown)
-        marks = [i for i, event in enumerate(bare) if type(event) is RunMark]
+        marks = [i for i, event in enumerate(bare) if type(event) is RunMark] if runs != self._runs else []
+        self._runs = runs
         if marks:
             mark = bare[marks[-1]]
             assert isinstance(mark, RunMark)

@@ -17,7 +17,9 @@ the evidence it shares between states, read at the poll).
 
 from __future__ import annotations
 
+from bisect import bisect_left, bisect_right
 from collections import deque
+from operator import attrgetter
 from typing import TYPE_CHECKING, Any
 
 from pnpy.viewer.live import LiveFeed, LiveSink
@@ -39,7 +41,7 @@ _Tour = tuple[str, int, str | None, int, int | None, frozenset[tuple[str, str]]]
 class StudyWatch:
     """The study's side (see the module docstring); ``samples`` bounds the engagement signal kept."""
 
-    def __init__(self, sink: LiveSink | None = None, samples: int = 2048) -> None:
+    def __init__(self, sink: LiveSink | None = None, samples: int = 1024) -> None:
         self.sink = sink or LiveSink()
         self.samples: deque[EngagementSample] = deque(maxlen=samples)
         self.finished: deque[_Tour] = deque()
@@ -80,8 +82,8 @@ class StudyWatch:
 class StudyFeed(LiveFeed):
     """Frames of a study for the server (see the module docstring); ``window``: seconds of signal."""
 
-    def __init__(self, watch: StudyWatch, window: float = 300.0, **options: Any) -> None:
-        super().__init__(watch.sink, **options)
+    def __init__(self, watch: StudyWatch, window: float = 300.0, tail: int = 48, **options: Any) -> None:
+        super().__init__(watch.sink, tail=tail, **options)
         self.study = watch
         self.window = window
         self.progress = StudyProgress()
@@ -119,9 +121,10 @@ class StudyFeed(LiveFeed):
         """The samples of the last ``window`` seconds up to ``now``, as [t, value] (value None: unknown)."""
         if now is None:
             return []
-        start = now - self.window
-        out = []
-        for s in list(self.study.samples):  # one C-level copy
-            if start <= s.t <= now:
-                out.append([round(s.t, 2), None if s.value is None else round(s.value, 3)])
-        return out
+        samples = list(self.study.samples)  # one C-level copy, in time order
+        first = bisect_left(samples, now - self.window, key=_time)
+        last = bisect_right(samples, now, lo=first, key=_time)
+        return [[s.t, s.value] for s in samples[first:last]]
+
+
+_time = attrgetter("t")
