@@ -95,8 +95,8 @@ class StudyFeed(LiveFeed):
         watch = self.study
         try:
             while True:
-                *tour, pairs = watch.finished.popleft()
-                self.progress.add(*tour)
+                phase, week, outcome, exhibits, n_exhibits, pairs = watch.finished.popleft()
+                self.progress.add(phase, week, outcome, exhibits, n_exhibits)
                 self.explored |= pairs
         except IndexError:
             pass
@@ -104,12 +104,12 @@ class StudyFeed(LiveFeed):
         frame["samples"] = self._signal(now)
         frame["window"] = self.window
         session = watch.session
-        phase = watch.phase
+        running = watch.phase
         frame["study"] = {
             **self.progress.figures(),
             "total": watch.total,
-            "phase": phase[0] if phase else None,
-            "policy": phase[1] if phase else None,
+            "phase": running[0] if running else None,
+            "policy": running[1] if running else None,
             "explored": len(self.explored),
             "agent_pairs": session.agent.n_visited_pairs if session is not None else 0,
             "admissible": watch.admissible,

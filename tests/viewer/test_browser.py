@@ -167,7 +167,7 @@ def test_study_page_switches_plans_grows_the_weekly_figures_and_shows_choices(tm
                 "JSON.stringify([...document.querySelectorAll('#choices li:first-child tr[data-action]')]"
                 ".map((tr) => [tr.className, ...[...tr.children].map((td) => td.textContent)]))"))
             assert sum(row[0] == "taken" for row in first) == 1
-            for _, action, q, bonus, count in first:
+            for _, _action, q, bonus, count in first:
                 float(q), float(count)  # numbers, as UCBVI weighed them
                 assert bonus == "untried" or float(bonus) >= 0
             assert "ucbvi took" in await page.evaluate("document.querySelector('#choices li .choice-head').textContent")
