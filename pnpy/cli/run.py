@@ -219,6 +219,11 @@ def _learning_session(args: argparse.Namespace, plan: Any, store: Any, sinks: li
             print(f"pnpy run: the plans changed since the store was written: {session.migration.describe()}", file=sys.stderr)
     recorder = next((s for s in sinks if isinstance(s, EpisodeRecorder)), None)
     monitor = next((s for s in sinks if isinstance(s, EngagementMonitor)), None)
+    if args.view is not None:
+        from pnpy.viewer.live import LiveSink
+
+        for viewer in (s for s in sinks if isinstance(s, LiveSink)):  # the page's choice panel
+            session.choice_listeners.append(viewer.choices.append)
     if monitor is not None:
         from pnpy.learning.session import MonitorRecords
 

@@ -30,17 +30,16 @@ from __future__ import annotations
 
 from collections import deque
 from itertools import repeat
-from typing import Any
+from typing import Any, Protocol
 
 from pnpy.core.executor import ActionEvent, Executor, StepStarted, SubPlanExecutable, TransitionFired
 from pnpy.core.states import EventKind
-from pnpy.learning.choices import ChoiceMade
 from pnpy.runtime.monitors.events import ActionEngagement, ActionError, RunEnded, RunEvent, RunStarted, to_dict
 from pnpy.runtime.monitors.hub import Monitors
 from pnpy.runtime.monitors.sink import SinkBase
 from pnpy.viewer.state import ViewState
 
-__all__ = ["LiveFeed", "LiveSink", "RunMark"]
+__all__ = ["Choice", "LiveFeed", "LiveSink", "RunMark"]
 
 _KINDS = {
     EventKind.START: ("action_started", None),
@@ -51,6 +50,13 @@ _KINDS = {
     EventKind.INTERRUPT: ("action_interrupted", None),
 }
 """Bare action events -> (the log's event name, status); ERROR comes as the hub's `ActionError`."""
+
+
+class Choice(Protocol):
+    """A choice as the sink keeps it (`pnpy.learning.choices.ChoiceMade`; the viewer does not import
+    the learning layer, which is of its rank)."""
+
+    def to_dict(self) -> dict[str, object]: ...
 
 
 _NOTED = frozenset({RunStarted, RunEnded, ActionEngagement, ActionError})
@@ -86,7 +92,7 @@ class LiveSink(SinkBase):
         self.notes: deque[RunEvent] = deque(maxlen=notes)
         """The hub's events (few: the run's start and end, engagement records, errors), kept apart so
         that a flood of bare events never pushes them out."""
-        self.choices: deque[ChoiceMade] = deque(maxlen=choices)
+        self.choices: deque[Choice] = deque(maxlen=choices)
         """The last choices of a learning session (its ``choice_listeners`` hold ``choices.append``)."""
         self.runs = 0
         """Runs started so far (the executor's thread writes it)."""

@@ -28,8 +28,6 @@ from pnpy.viewer.progress import StudyProgress
 if TYPE_CHECKING:
     from pnpy.core.plan import Plan
     from pnpy.engagement.base import EngagementSample
-    from pnpy.learning.session import LearningSession
-    from pnpy.museum.sim import TourResult
     from pnpy.runtime.monitors.engagement import EngagementMonitor
 
 __all__ = ["StudyFeed", "StudyWatch"]
@@ -48,14 +46,17 @@ class StudyWatch:
         """Every finished tour not yet taken by the feed (unbounded: the figures need them all)."""
         self.plans: dict[str, Plan] = {}
         """The deployment's plans by name (filled when the study starts; the server draws them)."""
-        self.session: LearningSession | None = None
+        self.session: Any = None
+        """The study's `pnpy.learning.session.LearningSession` (typed loosely: the viewer does not
+        import the learning layer, nor the museum above it; this class is the museum's
+        `StudyWatch` by its shape)."""
         self.total = 0
         self.admissible: int | None = None
         self.phase: tuple[str, str] | None = None
         """(name, policy) of the phase running."""
         self.ended = False
 
-    def study_started(self, session: LearningSession, tours: int, admissible: int | None) -> None:
+    def study_started(self, session: Any, tours: int, admissible: int | None) -> None:
         self.session, self.total, self.admissible = session, tours, admissible
         self.plans.update(session.deployment.plans)
         session.choice_listeners.append(self.sink.choices.append)
@@ -70,7 +71,7 @@ class StudyWatch:
         monitor.sample_taps.append(self.samples.extend)
         return [self.sink]
 
-    def tour_ended(self, result: TourResult, meta: dict[str, Any]) -> None:
+    def tour_ended(self, result: Any, meta: dict[str, Any]) -> None:
         week = meta.get("week")
         n_ex = meta.get("exhibits")
         episode = self.session.last_episode if self.session is not None else None

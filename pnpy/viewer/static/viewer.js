@@ -65,6 +65,15 @@ async function loadPlan(name) {
   }
 }
 
+// a plan the server does not know: its marking as a list
+function noDrawing(name) {
+  view.info = { ...view.info, plan: name, places: [], transitions: [], svg: false };
+  view.nodes = {};
+  $("plan-name").textContent = name;
+  $("net").replaceChildren(el("p", { class: "note" }, "No drawing of plan " + name + ": the marking is listed below."),
+                           el("ul", { id: "marking-list" }));
+}
+
 // room above and below the drawing for the token counts and the action labels the page adds
 function widen(svg, margin) {
   const box = (svg.getAttribute("viewBox") || "").split(/[\s,]+/).map(parseFloat);
@@ -277,11 +286,12 @@ function drawChoices(frame) {
 }
 
 function draw(frame) {
-  if (frame.plan && frame.plan !== view.info.plan && !view.unknown[frame.plan]) {
+  if (frame.plan && frame.plan !== view.info.plan && view.unknown[frame.plan]) noDrawing(frame.plan);
+  if (frame.plan && frame.plan !== view.info.plan) {
     view.pending = frame;  // another tour's plan: draw it first, then the latest frame
     if (!view.switching) {
       const name = frame.plan;
-      view.switching = loadPlan(name).catch(() => { view.unknown[name] = true; })
+      view.switching = loadPlan(name).catch(() => { view.unknown[name] = true; noDrawing(name); })
         .then(() => { view.switching = null; if (view.pending) draw(view.pending); });
     }
     return;
