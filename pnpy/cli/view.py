@@ -1,6 +1,12 @@
-"""``pnpy view``: the web viewer on a JSONL log (replay), and the piece ``pnpy run --view`` shares.
+"""``pnpy view``: the web viewer on a JSONL log or an episode store (replay), and the piece
+``pnpy run --view`` and ``pnpy study --view`` share.
 
-    pnpy view LOG.jsonl [--port P] [--host H] [--plan PLAN]
+    pnpy view LOG.jsonl|STORE.db [--port P] [--host H] [--plan PLAN]
+
+An episode store (a file named ``.db``, ``.sqlite`` or ``.sqlite3``, or any SQLite file) is
+replayed episode by episode, step by step (`pnpy.viewer.episodes`), drawn with ``--plan``'s plans
+(default: the museum tours); a missing file, one that is not an episode store, or a store with no
+episode is one line naming the file and exit 1.
 
 Serves a local page (http://127.0.0.1:8765/ by default; nothing is fetched from outside) that
 replays the log: the plan's drawing with the marking, the running actions, the last events and
@@ -18,7 +24,7 @@ import threading
 from pathlib import Path
 from typing import Any
 
-from pnpy.cli.common import EXIT_OK, UsageError
+from pnpy.cli.common import EXIT_ERROR, EXIT_OK, UsageError
 from pnpy.viewer import DEFAULT_HOST, DEFAULT_PORT
 
 __all__ = ["cmd_view", "need_aiohttp", "port_number", "register", "start_viewer", "wait_forever"]
@@ -41,12 +47,13 @@ def register(subparsers: Any) -> None:
         "marking, running actions, last events and engagement, with play/pause and a step slider. "
         "For a live run: pnpy run PLAN ... --view [PORT].",
     )
-    p.add_argument("log", metavar="LOG.jsonl")
+    p.add_argument("log", metavar="LOG.jsonl|STORE.db", help="a JSONL log, or an episode store (.db, .sqlite)")
     p.add_argument("--port", type=port_number, default=DEFAULT_PORT, metavar="P",
                    help=f"TCP port (default {DEFAULT_PORT}; 0: any free port)")
     p.add_argument("--host", default=DEFAULT_HOST, metavar="H",
                    help="address to bind (default 127.0.0.1: this machine only; the page is read-only)")
-    p.add_argument("--plan", metavar="PLAN", help="the plan file to draw (default: the log's run_started source)")
+    p.add_argument("--plan", metavar="PLAN", help="the plan file to draw (default: the log's run_started source;"
+                   " for a store, its episodes' plans: the museum tours)")
     p.set_defaults(func=cmd_view)
 
 
@@ -73,9 +80,26 @@ def start_viewer(feed: Any, plan: Any, host: str, port: int, option: str = "--po
         raise UsageError(f"{option} {port}: cannot serve on {host}:{port}: {why}") from None
 
 
+STORE_SUFFIXES = (".db", ".sqlite", ".sqlite3")
+"""A file named so is taken for an episode store (so is any file that starts as SQLite's do)."""
+
+
+def is_store(path: Path) -> bool:
+    """Whether ``path`` names an episode store (by its suffix, or SQLite's header)."""
+    if path.suffix.lower() in STORE_SUFFIXES:
+        return True
+    try:
+        with path.open("rb") as f:
+            return f.read(16) == b"SQLite format 3\x00"
+    except OSError:
+        return False
+
+
 def cmd_view(args: argparse.Namespace) -> int:
     """The ``view`` command (see the module docstring)."""
     need_aiohttp("pnpy view")
+    if is_store(Path(args.log)):
+        return view_store(args)
     from pnpy.core.diagnostics import PlanError
     from pnpy.formats.loader import load_plan
     from pnpy.viewer.drawing import load_source_plan
@@ -99,6 +123,60 @@ def cmd_view(args: argparse.Namespace) -> int:
     finally:
         server.stop()
     return EXIT_OK
+
+
+def view_store(args: argparse.Namespace) -> int:
+    """``pnpy view STORE.db``: replay an episode store's episodes (a bad store: one line, exit 1)."""
+    from pnpy.learning.store import EpisodeStore, StoreError
+    from pnpy.viewer.episodes import StoredEpisode, StoreReplay
+
+    try:
+        with EpisodeStore(args.log, read_only=True) as store:
+            steps: dict[int, list[Any]] = {}
+            for step in store.steps():
+                steps.setdefault(step.episode_id, []).append(step)
+            engagement: dict[int, list[Any]] = {}
+            for record in store.action_engagement():
+                engagement.setdefault(record.episode_id, []).append(record)
+            episodes = [
+                StoredEpisode(ep.id, ep.plan, ep.policy, ep.started_at, ep.ended_at, ep.outcome, ep.meta,
+                              steps.get(ep.id, []), engagement.get(ep.id, []))
+                for ep in store.episodes()
+            ]
+    except StoreError as exc:
+        print(exc, file=sys.stderr)
+        return EXIT_ERROR
+    if not episodes:
+        print(f"{args.log}: the episode store has no episode", file=sys.stderr)
+        return EXIT_ERROR
+    plans = _store_plans(args.plan)
+    feed = StoreReplay(episodes, plans)
+    first = plans.get(episodes[0].plan)
+    server = start_viewer(feed, first, args.host, args.port, plans=plans)
+    print(f"pnpy view: replaying {args.log} ({len(episodes)} episodes, {feed.positions} positions) at {server.url}"
+          " (Ctrl-C to stop)", flush=True)
+    try:
+        wait_forever()
+    finally:
+        server.stop()
+    return EXIT_OK
+
+
+def _store_plans(plan: str | None) -> dict[str, Any]:
+    """The plans a store's episodes are drawn with: ``--plan`` (a file; a template's instances), else
+    the museum tours; none (a note on stderr) when they do not load."""
+    from pnpy.core.diagnostics import PlanError
+    from pnpy.learning.mdp import load_deployment
+    from pnpy.museum.study import default_plan
+
+    source = plan or (str(default_plan()) if default_plan().exists() else None)
+    if source is None:
+        return {}
+    try:
+        return dict(load_deployment([source]).plans)
+    except (PlanError, ValueError) as exc:
+        print(f"pnpy view: the episodes are not drawn: {exc} (give their plan with --plan)", file=sys.stderr)
+        return {}
 
 
 def wait_forever() -> None:
