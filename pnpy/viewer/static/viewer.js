@@ -134,7 +134,7 @@ function drawNet(frame) {
 function drawRunning(frame) {
   const items = (frame.running || []).map((r) =>
     el("li", { "data-action": r.action, "data-place": r.place },
-       r.action + " (" + (r.plan !== frame.plan ? r.plan + ": " : "") + r.place + ") " + seconds(r.elapsed) + " s"));
+       r.action + " (" + (r.plan !== frame.plan ? r.plan + ": " : "") + (r.place || "?") + ") " + seconds(r.elapsed) + " s"));
   if (!items.length) items.push(el("li", { class: "none" }, frame.result ? "none: the run ended" : "none"));
   $("running").replaceChildren(...items);
 }
@@ -285,6 +285,25 @@ function drawChoices(frame) {
   }));
 }
 
+function drawEpisode(frame) {
+  const ep = frame.episode;
+  $("episode-panel").hidden = !ep;
+  document.body.classList.toggle("episode", !!ep);
+  if (!ep) return;
+  $("episode-title").textContent = (ep.index + 1) + " of " + ep.count + " (id " + ep.id + ", " + ep.plan + ", policy " +
+    ep.policy + (ep.phase ? ", phase " + ep.phase : "") + (ep.week !== null && ep.week !== undefined ? ", week " + ep.week : "") +
+    ", " + (ep.outcome || "no outcome") + ")";
+  $("episode-prev").disabled = ep.index === 0;
+  $("episode-next").disabled = ep.index === ep.count - 1;
+  const rows = ep.steps.map((s, k) => {
+    const tr = el("tr", { class: k === ep.current ? "current" : "", "data-h": s.h, "data-action": s.action });
+    for (const text of [String(s.h), s.state, s.action, s.reward.toFixed(3), s.policy, seconds(s.t)]) tr.appendChild(el("td", {}, text));
+    return tr;
+  });
+  if (!rows.length) rows.push(el("tr", {}, "no step"));
+  $("episode-steps").querySelector("tbody").replaceChildren(...rows);
+}
+
 function draw(frame) {
   if (frame.plan && frame.plan !== view.info.plan && view.unknown[frame.plan]) noDrawing(frame.plan);
   if (frame.plan && frame.plan !== view.info.plan) {
@@ -292,9 +311,9 @@ function draw(frame) {
     if (!view.switching) {
       const name = frame.plan;
       view.switching = loadPlan(name).catch(() => { view.unknown[name] = true; noDrawing(name); })
-        .then(() => { view.switching = null; if (view.pending) draw(view.pending); });
+        .then(() => { view.switching = null; if (view.pending) return draw(view.pending); });
     }
-    return;
+    return view.switching;  // settled once the latest frame is drawn on the new plan
   }
   view.pending = null;
   view.frame = frame;
@@ -313,6 +332,7 @@ function draw(frame) {
   drawEngagement(frame);
   drawStudy(frame);
   drawChoices(frame);
+  drawEpisode(frame);
   if (frame.mode === "replay") {
     $("slider").value = frame.position;
     $("position").textContent = "position " + (frame.position + 1) + " of " + frame.positions + ", step " + frame.step;
@@ -329,7 +349,7 @@ function live() {
 
 async function seek(position) {
   const frame = await (await fetch("/api/frame?at=" + position)).json();
-  draw(frame);
+  await draw(frame);
 }
 
 function setPlaying(on) {
@@ -356,6 +376,14 @@ function replay() {
   $("play").addEventListener("click", () => {
     if (!view.playing && view.frame && view.frame.position >= view.info.positions - 1) seek(0).then(() => setPlaying(true));
     else setPlaying(!view.playing);
+  });
+  $("episode-prev").addEventListener("click", () => {  // to the previous episode's end, then to its start
+    setPlaying(false);
+    seek(view.frame.episode.first - 1).then(() => seek(view.frame.episode.first));
+  });
+  $("episode-next").addEventListener("click", () => {
+    setPlaying(false);
+    seek(view.frame.episode.first + view.frame.episode.steps.length + 1);
   });
   seek(0);
 }
