@@ -158,3 +158,54 @@ def test_study_view_on_a_port_in_use_runs_nothing(tmp_path: Path, busy_port: int
     assert res.code == 2
     assert one_line(res.err).startswith(f"pnpy study: --view {busy_port}: cannot serve on 127.0.0.1:{busy_port}")
     assert not out.exists()
+
+
+@pytest.fixture(scope="module")
+def store(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("study")
+    res = run_cli("study", "--out", str(out), "--static", "6", "--learning", "6", "--evaluation", "0", "--verification", "0",
+                  "--no-figures", "--no-reference", "--quiet")
+    assert res.code == 0, res.err
+    return out / "episodes.db"
+
+
+def test_bad_stores_are_one_line_naming_the_file(tmp_path: Path) -> None:
+    missing = tmp_path / "nope.db"
+    res = run_cli("view", str(missing))
+    assert res.code == 1 and one_line(res.err) == f"{missing}: no such episode store"
+    text = tmp_path / "notes.db"
+    text.write_text("not a database\n")
+    res = run_cli("view", str(text))
+    assert res.code == 1 and one_line(res.err).startswith(f"{text}: cannot open episode store")
+    import sqlite3
+
+    other = tmp_path / "other.sqlite"
+    with sqlite3.connect(other) as conn:
+        conn.execute("CREATE TABLE x (a)")
+    conn.close()
+    res = run_cli("view", str(other))
+    assert res.code == 1 and one_line(res.err) == f"{other}: an SQLite database, but not a pnpy episode store"
+
+
+def test_an_empty_store_is_one_line(tmp_path: Path) -> None:
+    from pnpy.learning.store import EpisodeStore
+
+    empty = tmp_path / "empty.db"
+    EpisodeStore(empty).close()
+    res = run_cli("view", str(empty))
+    assert res.code == 1 and one_line(res.err) == f"{empty}: the episode store has no episode"
+
+
+def test_view_replays_a_store_until_ctrl_c(store: Path) -> None:
+    proc = serve("view", str(store), "--port", "0")
+    try:
+        url = url_from(proc.stdout, r"at (http://127\.0\.0\.1:\d+/)")
+        info = get_json(url + "api/plan")
+        assert info["mode"] == "replay" and info["svg"] is True and info["plans"]
+        frame = get_json(url + "api/frame?at=1")
+        episode = frame["episode"]
+        assert isinstance(episode, dict) and episode["id"] == 1 and episode["current"] == 1
+        assert frame["plan"] in info["plans"]  # type: ignore[operator]
+    finally:
+        code, _, err = stop(proc)
+    assert code == 0, err

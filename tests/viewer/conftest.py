@@ -22,3 +22,14 @@ def shots(tmp_path: Path) -> Path:
         Path(keep).mkdir(parents=True, exist_ok=True)
         for png in folder.glob("*.png"):
             shutil.copy(png, Path(keep) / png.name)
+
+
+@pytest.fixture(scope="session")
+def study_store(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The episode store of a small museum study (20 static tours, 20 UCBVI tours)."""
+    from pnpy.museum.study import StudyConfig, run_study
+
+    out = tmp_path_factory.mktemp("study")
+    cfg = StudyConfig(out=out, static=20, learning=20, evaluation=0, verification=0, figures=False, progress=False,
+                      reference=False)
+    return run_study(cfg, echo=lambda _: None).store

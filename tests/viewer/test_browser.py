@@ -174,3 +174,49 @@ def test_study_page_switches_plans_grows_the_weekly_figures_and_shows_choices(tm
 
     with ViewerServer(StudyFeed(watch), plan_info(None), None, port=0, plans=watch.plans) as server:
         asyncio.run(scenario(server))
+
+
+def test_store_replay_page_steps_through_episodes(tmp_path: Path, shots: Path, study_store: Path) -> None:
+    from tests.viewer.test_episodes import replay_of
+
+    feed = replay_of(study_store)
+    first = feed.episodes[0]
+    other = next(i for i, ep in enumerate(feed.episodes) if ep.plan != first.plan)
+    view = "window.pnpyView"
+    slider = "document.getElementById('slider')"
+    current = "(document.querySelector('#episode-steps tr.current') || {dataset: {}}).dataset.action || ''"
+
+    async def scenario(server: ViewerServer) -> None:
+        async with Chromium(tmp_path) as browser:
+            page = await browser.open(server.url)
+            await page.wait_for(f"{view}.frames > 0 && {view}.frame.episode !== undefined")
+            assert int(await page.evaluate(f"{slider}.max")) == feed.positions - 1
+            assert await page.evaluate(f"{view}.info.plan") == first.plan
+            assert await page.evaluate(current) == first.steps[0].action
+            assert await page.evaluate("document.getElementById('episode-panel').hidden") is False
+
+            await page.evaluate(f"{slider}.value = '2'; {slider}.dispatchEvent(new Event('input'))")
+            await page.wait_for(f"{view}.frame.position === 2")
+            assert await page.evaluate(current) == first.steps[2].action
+            await shows(page, ACTIVE, sorted(f"{r['place']} {r['action']}" for r in feed.frame_at(2)["running"]))
+            await page.screenshot(shots / "store-step.png")
+
+            for index in range(1, other + 1):  # episode by episode to one of another plan: its drawing replaces the first
+                await page.evaluate("document.getElementById('episode-next').click()")
+                await page.wait_for(f"{view}.frame.episode.index === {index} && {view}.frame.episode.current === 0")
+            assert await page.evaluate(f"{view}.info.plan") == feed.episodes[other].plan
+            assert await page.evaluate(current) == feed.episodes[other].steps[0].action
+            await page.evaluate("document.getElementById('episode-prev').click()")
+            await page.wait_for(f"{view}.frame.episode.index === {other - 1} && {view}.frame.episode.current === 0")
+
+            end = feed.starts[other] - 2  # the last step of the episode before
+            await page.evaluate(f"{slider}.value = '{end}'; {slider}.dispatchEvent(new Event('input'))")
+            await page.wait_for(f"{view}.frame.position === {end}")
+            await page.evaluate("document.getElementById('play').click()")
+            await page.wait_for(f"{view}.frame.position >= {end + 2}")  # play went on into the next episode
+            await page.evaluate("document.getElementById('play').click()")
+            await page.screenshot(shots / "store-play.png")
+
+    with ViewerServer(feed, plan_info(feed.plans[first.plan]), plan_svg(feed.plans[first.plan]), port=0,
+                      plans=feed.plans) as server:
+        asyncio.run(scenario(server))
