@@ -3,7 +3,7 @@
     pnpy ros run PLAN --bindings FILE [--plan-folder DIR] [--rate HZ] [--store FILE.sqlite]
                  [--policy static|ucbvi|greedy|random] [--settings FILE] [--seed N] [--serve]
                  [--max-seconds S]
-                 [--log FILE.jsonl] [-q] [--name NODE] [--ros-args ...]
+                 [--log FILE.jsonl] [-q] [--name NODE] [--view [PORT]] [--ros-args ...]
     pnpy ros check FILE [PLAN ...]
 
 ``run`` starts the pnpy node (`pnpy.ros.node`) with PLAN and exits when it ends: 0 on a goal,
@@ -12,6 +12,11 @@
 are cancelled first). With ``--serve`` the node stays up after the plan and takes start requests
 (PLAN may then be ``-``: start nothing). ``check`` loads the bindings (importing every interface
 type, resolving every field) and binds the plans to them, without starting ROS.
+
+``--view`` serves the live web viewer (docs/viewer.md) on 127.0.0.1:PORT (default 8765) while
+the node runs: one `pnpy.viewer.live.LiveSink` is among every run's sinks (it follows each new
+run), so the node's executor thread only appends to bounded deques and never waits on the page.
+Without ``--serve`` the page keeps showing the run's end until Ctrl-C.
 
 This module imports no ROS at import time, so ``pnpy`` works where rclpy is missing.
 """
@@ -23,8 +28,10 @@ import logging
 import sys
 from typing import Any
 
-from pnpy.cli.common import UsageError
+from pnpy.cli.common import EXIT_INTERRUPTED, UsageError
+from pnpy.cli.view import port_number
 from pnpy.settings import POLICIES
+from pnpy.viewer import DEFAULT_HOST, DEFAULT_PORT
 
 __all__ = ["register"]
 
@@ -73,6 +80,8 @@ def register(subparsers: Any) -> None:
     p.add_argument("--log", metavar="FILE.jsonl", help="also write every event as JSON lines")
     p.add_argument("-q", "--quiet", action="store_true", help="print only the result line")
     p.add_argument("--name", default="pnpy", help="node name (default pnpy)")
+    p.add_argument("--view", nargs="?", const=DEFAULT_PORT, type=port_number, metavar="PORT",
+                   help=f"serve the live web viewer on 127.0.0.1:PORT (default {DEFAULT_PORT}; 0: any free port)")
     p.add_argument("--log-level", default="WARNING", help="Python logging level (default WARNING)")
     p.add_argument(
         "--ros-args",
@@ -143,6 +152,15 @@ def cmd_run(args: argparse.Namespace) -> int:
             prepared.close()
             raise _usage(f"--log {args.log}: {exc.strerror}") from None
     outcomes: list[Any] = []
+    viewer, live = None, None
+    if args.view is not None:
+        try:
+            viewer, live = _start_viewer(args.view, prepared.first)
+        except UsageError:
+            prepared.close()
+            if log_stream is not None:
+                log_stream.close()
+            raise
 
     def sinks() -> list[Any]:
         from pnpy.runtime.monitors.console import ConsoleMonitor
@@ -153,13 +171,23 @@ def cmd_run(args: argparse.Namespace) -> int:
             out.append(ConsoleMonitor(sys.stdout))
         if log_stream is not None:
             out.append(JsonlLog(log_stream, flush_every=1))
+        if live is not None:
+            out.append(live)  # one sink for every run: the page follows the latest
         return out
 
     try:
         code = serve(options, args.ros_args, prepared, sinks, node_name=args.name)
+        if viewer is not None and code != EXIT_INTERRUPTED:
+            from pnpy.cli.view import wait_forever
+
+            print(f"pnpy ros run: the node ended; the viewer shows its end at {viewer.url} until Ctrl-C", file=sys.stderr,
+                  flush=True)
+            wait_forever()
     finally:
         if log_stream is not None:
             log_stream.close()
+        if viewer is not None:
+            viewer.stop()
     if outcomes and not args.serve:
         ev = outcomes[-1]
         took = f"step {ev.step}"
@@ -170,6 +198,19 @@ def cmd_run(args: argparse.Namespace) -> int:
         else:
             print(f"plan failed: outcome {ev.outcome} ({took})")
     return code
+
+
+def _start_viewer(port: int, plan: Any) -> tuple[Any, Any]:
+    """The live viewer's server (started: a port in use is a `UsageError`) and its sink."""
+    from pnpy.cli.view import need_aiohttp, start_viewer
+
+    need_aiohttp("--view")
+    from pnpy.viewer.live import LiveFeed, LiveSink
+
+    sink = LiveSink()
+    server = start_viewer(LiveFeed(sink), plan, DEFAULT_HOST, port, option="--view")
+    print(f"pnpy ros run: live viewer at {server.url}", file=sys.stderr, flush=True)
+    return server, sink
 
 
 class _Outcomes:
