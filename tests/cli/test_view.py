@@ -209,3 +209,22 @@ def test_view_replays_a_store_until_ctrl_c(store: Path) -> None:
     finally:
         code, _, err = stop(proc)
     assert code == 0, err
+
+
+def test_run_view_lists_the_learning_sessions_choices(tmp_path: Path) -> None:
+    plan, bindings = str(FIXTURES / "run" / "choose.yaml"), str(FIXTURES / "run" / "tour_bindings.yaml")
+    store = str(tmp_path / "runs.db")
+    assert run_cli("run", plan, "--actions", bindings, "--virtual-clock", "-q", "--store", store).code == 0
+    proc = serve("run", plan, "--actions", bindings, "--virtual-clock", "-q", "--store", store, "--policy", "ucbvi",
+                 "--view", "0")
+    try:
+        url = url_from(proc.stderr, r"live viewer at (http://127\.0\.0\.1:\d+/)")
+        url_from(proc.stderr, r"the run ended; the viewer shows its end at (\S+) until Ctrl-C")
+        choices = get_json(url + "api/frame")["choices"]
+        assert isinstance(choices, list) and choices
+        for c in choices:
+            assert c["policy"] == "ucbvi" and c["taken"] in [o["action"] for o in c["options"]]
+            assert all(o["q"] is not None and o["count"] is not None for o in c["options"])
+    finally:
+        code, _, err = stop(proc)
+    assert code in (0, 3), err
