@@ -180,9 +180,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         if viewer is not None and code != EXIT_INTERRUPTED:
             from pnpy.cli.view import wait_forever
 
-            print(f"pnpy ros run: the node ended; the viewer shows its end at {viewer.url} until Ctrl-C", file=sys.stderr,
-                  flush=True)
-            wait_forever()
+            wait_forever(f"pnpy ros run: the node ended; the viewer shows its end at {viewer.url} until Ctrl-C")
     finally:
         if log_stream is not None:
             log_stream.close()

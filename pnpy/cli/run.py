@@ -143,8 +143,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         if viewer is not None and not result.interrupted:
             from pnpy.cli.view import wait_forever
 
-            print(f"pnpy run: the run ended; the viewer shows its end at {viewer.url} until Ctrl-C", file=sys.stderr, flush=True)
-            wait_forever()
+            wait_forever(f"pnpy run: the run ended; the viewer shows its end at {viewer.url} until Ctrl-C")
         return code
     finally:
         if viewer is not None:

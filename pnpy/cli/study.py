@@ -113,9 +113,7 @@ def cmd_study(args: argparse.Namespace) -> int:
         if server is not None:
             from pnpy.cli.view import wait_forever
 
-            print(f"pnpy study: the study ended; the viewer shows its end at {server.url} until Ctrl-C", file=sys.stderr,
-                  flush=True)
-            wait_forever()
+            wait_forever(f"pnpy study: the study ended; the viewer shows its end at {server.url} until Ctrl-C")
     finally:
         if server is not None:
             server.stop()

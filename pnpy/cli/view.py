@@ -22,7 +22,7 @@ import errno
 import sys
 import threading
 from pathlib import Path
-from typing import Any
+from typing import Any, TextIO
 
 from pnpy.cli.common import EXIT_ERROR, EXIT_OK, UsageError
 from pnpy.viewer import DEFAULT_HOST, DEFAULT_PORT
@@ -117,9 +117,9 @@ def cmd_view(args: argparse.Namespace) -> int:
             except PlanError as exc:
                 print(f"pnpy view: the log's plan is not drawn: {exc} (give it with --plan)", file=sys.stderr)
     server = start_viewer(feed, plan, args.host, args.port)
-    print(f"pnpy view: replaying {args.log} ({feed.positions} positions) at {server.url} (Ctrl-C to stop)", flush=True)
     try:
-        wait_forever()
+        wait_forever(f"pnpy view: replaying {args.log} ({feed.positions} positions) at {server.url} (Ctrl-C to stop)",
+                     sys.stdout)
     finally:
         server.stop()
     return EXIT_OK
@@ -153,10 +153,9 @@ def view_store(args: argparse.Namespace) -> int:
     feed = StoreReplay(episodes, plans)
     first = plans.get(episodes[0].plan)
     server = start_viewer(feed, first, args.host, args.port, plans=plans)
-    print(f"pnpy view: replaying {args.log} ({len(episodes)} episodes, {feed.positions} positions) at {server.url}"
-          " (Ctrl-C to stop)", flush=True)
     try:
-        wait_forever()
+        wait_forever(f"pnpy view: replaying {args.log} ({len(episodes)} episodes, {feed.positions} positions) at"
+                     f" {server.url} (Ctrl-C to stop)", sys.stdout)
     finally:
         server.stop()
     return EXIT_OK
@@ -179,9 +178,12 @@ def _store_plans(plan: str | None) -> dict[str, Any]:
         return {}
 
 
-def wait_forever() -> None:
-    """Block until Ctrl-C (returns then, instead of raising)."""
+def wait_forever(notice: str | None = None, stream: TextIO | None = None) -> None:
+    """Print ``notice`` on ``stream`` (default stderr), then block until Ctrl-C (returns then,
+    instead of raising): a Ctrl-C sent as soon as the notice is read is caught too."""
     try:
+        if notice:
+            print(notice, file=stream or sys.stderr, flush=True)
         threading.Event().wait()
     except KeyboardInterrupt:
         pass

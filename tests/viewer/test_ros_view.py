@@ -41,7 +41,7 @@ def test_ros_run_view_follows_every_run_of_the_node(monkeypatch: pytest.MonkeyPa
 
     seen: list[dict[str, Any]] = []
 
-    def wait_forever() -> None:  # the page while the command waits for Ctrl-C
+    def wait_forever(notice: str | None = None) -> None:  # the page while the command waits for Ctrl-C
         url = capsys.readouterr().err.split("live viewer at ")[1].split()[0]
         with urllib.request.urlopen(url + "api/frame", timeout=30) as resp:
             seen.append(json.loads(resp.read()))
