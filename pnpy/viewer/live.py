@@ -11,6 +11,13 @@ dropped. The feed counts what it missed in steps (``unseen_steps``): when a poll
 full, or names only its ``tail``, the root plan's steps before the first event it names and after
 the last one it named before are steps whose events it never named.
 
+One sink may watch many runs in turn (a museum study runs a tour after another, each on its own
+executor): on each `RunStarted` the sink also appends a `RunMark` (the new executor) to the
+executor's deque, so the feed knows which events belong to the latest run and skips the runs
+that started and ended between two polls (counted: ``unseen_runs``). The choices a learning
+session makes (`pnpy.learning.choices.ChoiceMade`) are appended to a deque of their own by the
+session's ``choice_listeners`` (the deque's ``append``).
+
 `LiveFeed` runs on the server's thread: at each tick it drains the deques, names what the latest
 bare events say (place and transition ids, from the plan; at most ``tail`` of them: the page
 lists the last 40 events), and reads the marking and the running actions from the executor
@@ -21,7 +28,8 @@ never leaves a wrong marking on the page.
 from __future__ import annotations
 
 from collections import deque
-from typing import Any
+from itertools import repeat
+from typing import Any, Protocol
 
 from pnpy.core.executor import ActionEvent, Executor, SubPlanExecutable, TransitionFired
 from pnpy.core.states import EventKind
@@ -30,7 +38,7 @@ from pnpy.runtime.monitors.hub import Monitors
 from pnpy.runtime.monitors.sink import SinkBase
 from pnpy.viewer.state import ViewState
 
-__all__ = ["LiveFeed", "LiveSink"]
+__all__ = ["Choice", "LiveFeed", "LiveSink", "RunMark"]
 
 _KINDS = {
     EventKind.START: ("action_started", None),
@@ -41,6 +49,17 @@ _KINDS = {
     EventKind.INTERRUPT: ("action_interrupted", None),
 }
 """Bare action events -> (the log's event name, status); ERROR comes as the hub's `ActionError`."""
+
+
+class Choice(Protocol):
+    """A choice as the sink keeps it (`pnpy.learning.choices.ChoiceMade`; the viewer does not import
+    the learning layer, which is of its rank)."""
+
+    def to_dict(self) -> dict[str, object]: ...
+
+
+_NOTED = frozenset({RunStarted, RunEnded, ActionEngagement, ActionError})
+"""The hub's events the sink keeps (the hub gives every sink every event some sink wants)."""
 
 
 class _Tap:
@@ -54,17 +73,30 @@ class _Tap:
         self.on_event = queue.append
 
 
+class RunMark:
+    """In the executor's deque: a run started on ``executor`` (the events after it are its own)."""
+
+    __slots__ = ("executor",)
+
+    def __init__(self, executor: Executor) -> None:
+        self.executor = executor
+
+
 class LiveSink(SinkBase):
     """The viewer's monitor sink (see the module docstring); ``maxlen`` bounds the deque."""
 
     wants = frozenset({RunStarted, RunEnded})
 
-    def __init__(self, maxlen: int = 512, notes: int = 4096) -> None:
+    def __init__(self, maxlen: int = 512, notes: int = 4096, choices: int = 32) -> None:
         self.queue: deque[object] = deque(maxlen=maxlen)
         """The executor's bare events (many: a fired transition and its action calls per step)."""
         self.notes: deque[RunEvent] = deque(maxlen=notes)
         """The hub's events (few: the run's start and end, engagement records, errors), kept apart so
         that a flood of bare events never pushes them out."""
+        self.choices: deque[Choice] = deque(maxlen=choices)
+        """The last choices of a learning session (its ``choice_listeners`` hold ``choices.append``)."""
+        self.runs = 0
+        """Runs started so far (the executor's thread writes it)."""
         self.received = 0
         """Hub events appended so far (the executor's thread writes it, the server's reads it)."""
         self.taken = 0
@@ -88,7 +120,11 @@ class LiveSink(SinkBase):
         self.hub = hub
 
     def on_event(self, event: Any) -> None:
-        if type(event) is RunStarted:
+        kind = type(event)
+        if kind not in _NOTED:  # what other sinks want (a study's engagement monitor: StepDone each step)
+            return
+        if kind is RunStarted:
+            self.runs += 1
             self._attach()
         self.notes.append(event)
         self.received += 1
@@ -99,6 +135,7 @@ class LiveSink(SinkBase):
             self._detach()
             ex.observers.append(self._tap)  # sub-plan executors made from now on copy the list
             self._tapped = ex
+            self.queue.append(RunMark(ex))
 
     def _detach(self) -> None:
         if self._tapped is not None and self._tap in self._tapped.observers:
@@ -121,14 +158,9 @@ class LiveSink(SinkBase):
 
 
 def _take(queue: deque[Any]) -> list[Any]:
-    """Pop what ``queue`` holds now (at most its size: a producer cannot keep this loop going)."""
-    out = []
-    try:
-        for _ in range(queue.maxlen or len(queue)):
-            out.append(queue.popleft())
-    except IndexError:
-        pass
-    return out
+    """Pop what ``queue`` holds now, oldest first (as many as it held when asked: a producer cannot
+    keep this going); the pops run in C (``map`` over the deque's own ``popleft``)."""
+    return list(map(deque.popleft, repeat(queue, len(queue))))
 
 
 def _executors_of(root: Executor) -> list[Executor]:
@@ -162,6 +194,16 @@ class LiveFeed:
         self._since: dict[tuple[str, int], tuple[int, float | None]] = {}
         self._executors: dict[str, Executor] = {}
         self._next: LiveSink | None = None
+        self._current: Executor | None = None
+        """The executor of the latest run whose start the feed saw."""
+        self.unseen_runs = 0
+        """Runs that started and ended between two polls (a study's tours): none of their events named."""
+        self._shown = 0
+        """Runs whose start the feed applied."""
+        self._runs = 0
+        """The sink's count of runs at the last poll (no new run: no mark to look for)."""
+        self.choices = 6
+        """The frame lists this many of the last choices, newest first."""
         self._anchors: tuple[tuple[int, float], tuple[int, float]] = ((1, 0.0), (1, 0.0))
         """(step, clock time) at the last two polls: the times of steps in between are interpolated."""
 
@@ -182,12 +224,33 @@ class LiveFeed:
         """Take the sink's new events and the executor's snapshot; the page's frame."""
         if self._next is not None:
             self.sink, self._next = self._next, None
-            self.unseen_steps = self._seen = 0
+            self.unseen_steps = self._seen = self.unseen_runs = self._shown = self._runs = 0
+            self._current = None
             self.state.reset()
             self._since.clear()
             self._executors.clear()
         sink = self.sink
-        ex = sink.executor
+        runs = sink.runs  # before draining: a run that starts after this has its mark looked for next time
+        notes, bare = sink.drain()
+        full = len(bare) >= (sink.queue.maxlen or len(bare) + 1)  # the deque dropped some of them
+        # Only the latest run counts: the notes from its RunStarted on, the executor's events from its
+        # RunMark on. A mark missing while a run started was pushed out by that run's own events (the
+        # deque drops its oldest first), so what is left is the newest run's: the sink's executor.
+        started = [i for i, note in enumerate(notes) if type(note) is RunStarted]
+        if started:
+            self._shown += 1
+            notes = notes[started[-1]:]
+        self.unseen_runs = max(0, sink.runs - self._shown)
+        marks = [i for i, event in enumerate(bare) if type(event) is RunMark] if runs != self._runs else []
+        self._runs = runs
+        if marks:
+            mark = bare[marks[-1]]
+            assert isinstance(mark, RunMark)
+            self._current = mark.executor
+            bare = bare[marks[-1] + 1:]
+        elif started or self._current is None:
+            self._current = sink.executor
+        ex = self._current
         now = sink.now()
         if ex is not None and now is not None:
             # the clock now is the time of the step to come: events of earlier steps get times between
@@ -196,32 +259,32 @@ class LiveFeed:
         if ex is not None:
             for found in _executors_of(ex):  # sub-plans too: their events name their places
                 self._executors[found.path] = found
-        notes, bare = sink.drain()
         for note in notes:
             if type(note) is RunStarted:
                 self._apply(note, now)
         skip = max(0, len(bare) - self.tail)
         named = bare[skip:] if skip else bare
-        self._count_unseen(named, lost=skip > 0 or len(bare) >= (sink.queue.maxlen or len(bare) + 1))
+        self._count_unseen(named, lost=skip > 0 or full)
         for event in named:
             self._apply(event, now)
         for note in notes:
             if type(note) is not RunStarted:
                 self._apply(note, now)
-        ex = sink.executor
-        if ex is not None:
+        if ex is not None and self.state.plan in (None, ex.path):  # else a newer run's RunStarted comes next poll
             self._snapshot(ex, now)
         frame = self.state.frame(now if self.state.result is None else self.state.t)
         frame["mode"] = self.mode
         frame["unseen_steps"] = self.unseen_steps
+        frame["unseen_runs"] = self.unseen_runs
         frame["dropped"] = sink.dropped
+        frame["choices"] = [c.to_dict() for c in reversed(list(sink.choices)[-self.choices:])]
         return frame
 
     # -- events ---------------------------------------------------------------------------------
 
     def _count_unseen(self, named: list[object], lost: bool) -> None:
-        """Count the root plan's steps whose events were dropped (``lost``: some were) before ``named``."""
-        root = self.sink.executor
+        """Count the latest run's steps whose events were dropped (``lost``: some were) before ``named``."""
+        root = self._current
         if root is None:
             return
         steps = [e.step for e in named if isinstance(e, (TransitionFired, ActionEvent)) and e.plan == root.path]
@@ -262,7 +325,7 @@ class LiveFeed:
                 self._anchors = ((1, event.t), last if last[1] >= event.t else (1, event.t))
                 self._seen = 0
                 self._since.clear()
-                ex = self.sink.executor
+                ex = self._current
                 self._executors = {ex.path: ex} if ex is not None else {}
             if kind in (RunStarted, RunEnded, ActionEngagement, ActionError):
                 state.apply(to_dict(event))
