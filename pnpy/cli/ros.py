@@ -82,6 +82,8 @@ def register(subparsers: Any) -> None:
     p.add_argument("--name", default="pnpy", help="node name (default pnpy)")
     p.add_argument("--view", nargs="?", const=DEFAULT_PORT, type=port_number, metavar="PORT",
                    help=f"serve the live web viewer on 127.0.0.1:PORT (default {DEFAULT_PORT}; 0: any free port)")
+    p.add_argument("--control", action="store_true",
+                   help="with --view: the page gets stop and policy buttons (the node's own stop and set_policy)")
     p.add_argument("--log-level", default="WARNING", help="Python logging level (default WARNING)")
     p.add_argument(
         "--ros-args",
@@ -140,6 +142,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         strict=args.strict,
         exit_on_end=not args.serve,
     )
+    if args.control and args.view is None:
+        raise _usage("--control needs --view (it adds buttons to the viewer's page)")
     try:
         prepared = prepare(options)  # every plan and binding error before ROS starts
     except OptionError as exc:
@@ -152,10 +156,15 @@ def cmd_run(args: argparse.Namespace) -> int:
             prepared.close()
             raise _usage(f"--log {args.log}: {exc.strerror}") from None
     outcomes: list[Any] = []
-    viewer, live = None, None
+    viewer, live, controls = None, None, None
     if args.view is not None:
+        if args.control:
+            from pnpy.ros.learning import POLICIES
+            from pnpy.viewer.control import NodeControls
+
+            controls = NodeControls(prepared.policy, tuple(POLICIES))
         try:
-            viewer, live = _start_viewer(args.view, prepared.first)
+            viewer, live = _start_viewer(args.view, prepared.first, controls)
         except UsageError:
             prepared.close()
             if log_stream is not None:
@@ -176,7 +185,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         return out
 
     try:
-        code = serve(options, args.ros_args, prepared, sinks, node_name=args.name)
+        on_node = None if controls is None else (lambda pnode: controls.attach(pnode.supervisor.stop))
+        code = serve(options, args.ros_args, prepared, sinks, node_name=args.name, on_node=on_node)
         if viewer is not None and code != EXIT_INTERRUPTED:
             from pnpy.cli.view import wait_forever
 
@@ -198,7 +208,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     return code
 
 
-def _start_viewer(port: int, plan: Any) -> tuple[Any, Any]:
+def _start_viewer(port: int, plan: Any, controls: Any = None) -> tuple[Any, Any]:
     """The live viewer's server (started: a port in use is a `UsageError`) and its sink."""
     from pnpy.cli.view import need_aiohttp, start_viewer
 
@@ -206,7 +216,7 @@ def _start_viewer(port: int, plan: Any) -> tuple[Any, Any]:
     from pnpy.viewer.live import LiveFeed, LiveSink
 
     sink = LiveSink()
-    server = start_viewer(LiveFeed(sink), plan, DEFAULT_HOST, port, option="--view")
+    server = start_viewer(LiveFeed(sink), plan, DEFAULT_HOST, port, option="--view", controls=controls)
     print(f"pnpy ros run: live viewer at {server.url}", file=sys.stderr, flush=True)
     return server, sink
 

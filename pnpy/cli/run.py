@@ -65,6 +65,8 @@ def register(subparsers: Any) -> None:
     p.add_argument("--view", nargs="?", const=DEFAULT_PORT, type=port_number, metavar="PORT",
                    help=f"serve the live web viewer on 127.0.0.1:PORT (default {DEFAULT_PORT}; 0: any free port)"
                    " until Ctrl-C after the run")
+    p.add_argument("--control", action="store_true",
+                   help="with --view: the page gets a stop button (the viewer is read-only without it)")
     p.add_argument("--log-level", default="WARNING", help="Python logging level for actions and conditions (default WARNING)")
     p.set_defaults(func=cmd_run)
 
@@ -89,6 +91,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         raise _usage(f"--rate must be > 0, got {args.rate}")
     if args.max_seconds is not None and not args.max_seconds > 0:
         raise _usage(f"--max-seconds must be > 0, got {args.max_seconds}")
+    if args.control and args.view is None:
+        raise _usage("--control needs --view (it adds buttons to the viewer's page)")
     level = getattr(logging, str(args.log_level).upper(), None)
     if not isinstance(level, int):
         raise _usage(f"--log-level {args.log_level!r} is not a logging level")
@@ -125,10 +129,17 @@ def cmd_run(args: argparse.Namespace) -> int:
         sinks.append(EpisodeRecorder(store))
 
     viewer = None
+    controls = None
     if args.view is not None:
-        viewer = _start_viewer(args.view, plan, sinks, store)
+        if args.control:
+            from pnpy.viewer.control import RunControls
+
+            controls = RunControls()
+        viewer = _start_viewer(args.view, plan, sinks, store, controls)
     meta = {"clock": "virtual" if args.virtual_clock else "wall", "rate": args.rate}
     runner = Runner(plan, factory, clock, sinks, kb, strict=args.strict, meta=meta)
+    if controls is not None:
+        controls.attach(runner)
     try:
         session = _learning_session(args, plan, store, sinks, runner)
         try:
@@ -167,7 +178,7 @@ def _report(result: Any) -> int:
     return EXIT_PLAN_FAILED
 
 
-def _start_viewer(port: int, plan: Any, sinks: list[Any], store: Any) -> Any:
+def _start_viewer(port: int, plan: Any, sinks: list[Any], store: Any, controls: Any = None) -> Any:
     """The live viewer's sink (added to ``sinks``) and its server, started (port errors first)."""
     from pnpy.cli.view import need_aiohttp, start_viewer
 
@@ -176,7 +187,7 @@ def _start_viewer(port: int, plan: Any, sinks: list[Any], store: Any) -> Any:
         from pnpy.viewer.live import LiveFeed, LiveSink
 
         sink = LiveSink()
-        server = start_viewer(LiveFeed(sink), plan, DEFAULT_HOST, port, option="--view")
+        server = start_viewer(LiveFeed(sink), plan, DEFAULT_HOST, port, option="--view", controls=controls)
     except UsageError:
         for s in sinks:
             _close(s)

@@ -64,15 +64,20 @@ def need_aiohttp(what: str) -> None:
         raise UsageError(f"{what} needs aiohttp: pip install 'pnpy[view]'") from None
 
 
-def start_viewer(feed: Any, plan: Any, host: str, port: int, option: str = "--port", plans: Any = None) -> Any:
+def start_viewer(
+    feed: Any, plan: Any, host: str, port: int, option: str = "--port", plans: Any = None, controls: Any = None
+) -> Any:
     """Start a `pnpy.viewer.server.ViewerServer` for ``feed`` (the plan drawn when given; ``plans``:
-    more plans by name, drawn when the page asks); a port in use or an address that cannot be
-    bound is a `UsageError` naming ``option``."""
+    more plans by name, drawn when the page asks; ``controls``: `pnpy.viewer.control.Controls`
+    for ``--control``); a port in use or an address that cannot be bound is a `UsageError`
+    naming ``option``."""
     from pnpy.viewer.drawing import plan_info, plan_svg
     from pnpy.viewer.server import ViewerServer
 
     name = getattr(feed, "plan_of", lambda: (None, None))()[1]
-    server = ViewerServer(feed, plan_info(plan, name), plan_svg(plan) if plan is not None else None, host, port, plans=plans)
+    server = ViewerServer(
+        feed, plan_info(plan, name), plan_svg(plan) if plan is not None else None, host, port, plans=plans, controls=controls
+    )
     try:
         return server.start()
     except OSError as exc:

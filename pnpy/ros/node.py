@@ -376,8 +376,10 @@ def serve(
     sinks: Callable[[], list[Any]] = list,
     node_name: str = "pnpy",
     err: Any = None,
+    on_node: Callable[[PnpyNode], None] | None = None,
 ) -> int:
-    """Run the node until it is told to end (or, with ``exit_on_end``, the first plan ends)."""
+    """Run the node until it is told to end (or, with ``exit_on_end``, the first plan ends);
+    ``on_node`` is called with the node once it is made (the viewer's controls attach there)."""
     import rclpy
     from rclpy.context import Context
     from rclpy.executors import MultiThreadedExecutor
@@ -412,6 +414,8 @@ def serve(
             print(f"pnpy ros: {exc}", file=err)
             return EXIT_USAGE
         pnode = PnpyNode(node, prepared, sinks)
+        if on_node is not None:
+            on_node(pnode)
         executor = MultiThreadedExecutor(num_threads=4, context=context)
         executor.add_node(node)
         spinner = threading.Thread(target=executor.spin, name="pnpy-ros-executor", daemon=True)

@@ -1,6 +1,7 @@
 """The viewer's web server: aiohttp on its own thread and event loop, read-only, loopback by default.
 
-Routes (all GET): ``/`` the page, ``/static/<file>`` its script and style (package data),
+Routes (all GET, except ``POST /api/control``, there only with ``--control``:
+`pnpy.viewer.control`): ``/`` the page, ``/static/<file>`` its script and style (package data),
 ``/api/plan`` what the page knows of the plan (`pnpy.viewer.drawing.plan_info`, the mode, the
 replay's positions), ``/plan.svg`` the drawing, ``/api/frame?at=K`` one frame (a replay's
 position K; a live run's latest), ``/api/stream`` the live frames as server-sent events, and
@@ -27,6 +28,7 @@ from importlib import resources
 from typing import TYPE_CHECKING, Any
 
 from pnpy.viewer import DEFAULT_HOST, DEFAULT_PORT
+from pnpy.viewer.control import Controls
 
 if TYPE_CHECKING:
     from aiohttp import web
@@ -67,14 +69,19 @@ class ViewerServer:
         interval: float = 0.1,
         client_queue: int = 4,
         plans: Mapping[str, Plan] | None = None,
+        controls: Controls | None = None,
     ) -> None:
         self.feed = feed
+        self.controls = controls
+        """With ``--control``: what ``POST /api/control`` may do (None: the server is read-only)."""
         self.plans = plans
         """More plans the page may ask for by name (read at each request: it may fill later)."""
         self._drawn: dict[str, tuple[dict[str, Any], str | None]] = {}
         self.info = {**info, "mode": feed.mode, "svg": svg is not None}
         if feed.mode == "replay":
             self.info.update(positions=feed.positions, steps=list(feed.steps))
+        if controls is not None:
+            self.info["control"] = {"policies": list(controls.policies())}
         self.svg = svg
         self.host = host
         self.port = port
@@ -161,6 +168,8 @@ class ViewerServer:
         app.router.add_get("/api/frame", self._frame)
         app.router.add_get("/api/stream", self._stream)
         app.router.add_get("/api/stats", self._stats)
+        if self.controls is not None:  # --control: the one route that changes anything
+            app.router.add_post("/api/control", self._control)
         runner = web.AppRunner(app, shutdown_timeout=0.5, access_log=None)
         await runner.setup()
         site = web.TCPSite(runner, self.host, self.port)
@@ -273,6 +282,33 @@ class ViewerServer:
             return web.Response(text=_dumps(self.feed.frame_at(at)), content_type="application/json")
         self.publish_now()  # the latest state, not the last tick's
         return web.Response(text=self._last or "{}", content_type="application/json")
+
+    async def _control(self, request: web.Request) -> web.StreamResponse:
+        """``POST /api/control`` with ``{"command": "stop"}`` or ``{"command": "policy", "policy": NAME}``.
+
+        Only JSON bodies are read: a page of another site cannot send one without the browser
+        asking this server first (which it does not answer), so it cannot press the buttons."""
+        from aiohttp import web
+
+        controls = self.controls
+        if controls is None:
+            raise web.HTTPMethodNotAllowed("POST", ["GET"])
+        if request.content_type != "application/json":
+            raise web.HTTPUnsupportedMediaType(text="send the command as JSON (application/json)")
+        try:
+            body = await request.json()
+        except ValueError:
+            raise web.HTTPBadRequest(text="the command is not JSON") from None
+        command = body.get("command") if isinstance(body, dict) else None
+        if command == "stop":
+            done, message = controls.stop()
+            return web.json_response({"ok": done, "message": message})
+        if command == "policy" and isinstance(body.get("policy"), str):
+            error = controls.switch_policy(body["policy"])
+            if error is not None:
+                return web.json_response({"ok": False, "message": error}, status=400)
+            return web.json_response({"ok": True, "message": f"policy {body['policy']} from the next step on"})
+        raise web.HTTPBadRequest(text='commands: {"command": "stop"} or {"command": "policy", "policy": NAME}')
 
     async def _stats(self, request: web.Request) -> web.StreamResponse:
         from aiohttp import web

@@ -228,3 +228,9 @@ def test_run_view_lists_the_learning_sessions_choices(tmp_path: Path) -> None:
     finally:
         code, _, err = stop(proc)
     assert code in (0, 3), err
+
+
+def test_control_without_view_is_a_usage_error() -> None:
+    res = run_cli("run", TOUR, "--actions", BINDINGS, "--virtual-clock", "--control")
+    assert res.code == 2
+    assert res.err.strip().splitlines() == ["pnpy run: --control needs --view (it adds buttons to the viewer's page)"]

@@ -30,7 +30,9 @@ def test_ros_run_view_follows_every_run_of_the_node(monkeypatch: pytest.MonkeyPa
     prepared = _Prepared()
     runs: list[list[Any]] = []
 
-    def serve(options: Any, ros_args: Sequence[str], ready: Any, sinks: Callable[[], list[Any]], node_name: str) -> int:
+    def serve(
+        options: Any, ros_args: Sequence[str], ready: Any, sinks: Callable[[], list[Any]], node_name: str, on_node: Any = None
+    ) -> int:
         for first, second in (("a_2", "b_2"), ("c_3", "d_3")):  # two start requests
             extra = sinks()
             runs.append(extra)

@@ -388,4 +388,28 @@ function replay() {
   seek(0);
 }
 
-loadPlan().then(() => (view.info.mode === "replay" ? replay() : live()));
+// -- --control: the buttons post a command; the run applies it itself ----------------------------
+
+async function command(body) {
+  const answer = await fetch("/api/control", { method: "POST", headers: { "Content-Type": "application/json" },
+                                               body: JSON.stringify(body) });
+  const text = await answer.text();
+  let message = text;
+  try { message = JSON.parse(text).message; } catch (e) { /* a plain-text error */ }
+  $("control-message").textContent = message;
+  view.lastCommand = { status: answer.status, message: message };
+}
+
+function controls(info) {
+  if (!info.control) return;
+  $("control").hidden = false;
+  $("stop").addEventListener("click", () => command({ command: "stop" }));
+  const names = info.control.policies || [];
+  if (names.length) {
+    $("policy-control").hidden = false;
+    for (const name of names) $("policy").appendChild(el("option", { value: name }, name));
+    $("set-policy").addEventListener("click", () => command({ command: "policy", policy: $("policy").value }));
+  }
+}
+
+loadPlan().then(() => { controls(view.info); return view.info.mode === "replay" ? replay() : live(); });
