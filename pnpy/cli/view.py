@@ -130,6 +130,21 @@ def cmd_view(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _tour_facts(path: str) -> dict[int, Any]:
+    """Per finished episode of the store: what the weekly figures count (`pnpy.report.metrics`)."""
+    from pnpy.learning.store import EpisodeStore
+    from pnpy.report.metrics import load_tours
+    from pnpy.viewer.episodes import TourFacts
+
+    with EpisodeStore(path, read_only=True) as store:
+        tours = load_tours(store).tours
+    return {
+        t.id: TourFacts(t.phase, t.week, t.outcome, t.exhibits_visited, t.n_exhibits,
+                        frozenset((s.state, s.action) for s in t.steps))
+        for t in tours
+    }
+
+
 def view_store(args: argparse.Namespace) -> int:
     """``pnpy view STORE.db``: replay an episode store's episodes (a bad store: one line, exit 1)."""
     from pnpy.learning.store import EpisodeStore, StoreError
@@ -155,7 +170,7 @@ def view_store(args: argparse.Namespace) -> int:
         print(f"{args.log}: the episode store has no episode", file=sys.stderr)
         return EXIT_ERROR
     plans = _store_plans(args.plan)
-    feed = StoreReplay(episodes, plans)
+    feed = StoreReplay(episodes, plans, _tour_facts(args.log))
     first = plans.get(episodes[0].plan)
     server = start_viewer(feed, first, args.host, args.port, plans=plans)
     try:

@@ -20,10 +20,12 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Protocol
 
+from pnpy.viewer.progress import StudyProgress
+
 if TYPE_CHECKING:
     from pnpy.core.plan import Plan
 
-__all__ = ["EngagementRow", "StepRow", "StoredEpisode", "StoreReplay"]
+__all__ = ["EngagementRow", "StepRow", "StoreReplay", "StoredEpisode", "TourFacts"]
 
 
 class StepRow(Protocol):
@@ -63,6 +65,20 @@ class EngagementRow(Protocol):
 
 
 @dataclass(frozen=True)
+class TourFacts:
+    """What the study's figures count of one finished episode (read by `pnpy.report.metrics`'
+    definitions: exhibits described, completed = ended after every exhibit of the tour)."""
+
+    phase: str
+    week: int
+    outcome: str
+    exhibits: int
+    n_exhibits: int | None
+    pairs: frozenset[tuple[str, str]]
+    """Its (state, action) pairs, for the exploration count."""
+
+
+@dataclass(frozen=True)
 class StoredEpisode:
     """One episode of a store, with its steps (in h order) and engagement records (in order)."""
 
@@ -82,9 +98,24 @@ class StoreReplay:
 
     mode = "replay"
 
-    def __init__(self, episodes: Sequence[StoredEpisode], plans: Mapping[str, Plan] | None = None) -> None:
+    def __init__(
+        self,
+        episodes: Sequence[StoredEpisode],
+        plans: Mapping[str, Plan] | None = None,
+        tours: Mapping[int, TourFacts] | None = None,
+    ) -> None:
         self.episodes = list(episodes)
         self.plans = plans or {}
+        self.tours = dict(tours or {})
+        """Per episode id: what the weekly figures count of it (finished episodes only; none: no figures)."""
+        self._explored: list[int] = []
+        """Per episode index: the pairs the finished episodes up to it took, counted once."""
+        seen: set[tuple[str, str]] = set()
+        for ep in self.episodes:
+            facts = self.tours.get(ep.id)
+            if facts is not None:
+                seen |= facts.pairs
+            self._explored.append(len(seen))
         self.starts: list[int] = []
         """The first position of each episode."""
         total = 0
@@ -130,7 +161,7 @@ class StoreReplay:
              "mean": r.mean, "level": r.level, "status": None}
             for r in ep.engagement if r.ended_at <= t
         ]
-        return {
+        frame: dict[str, Any] = {
             "mode": self.mode, "position": self.starts[i] + k, "positions": self._positions,
             "plan": ep.plan, "source": None, "policy": step.policy if step is not None else ep.policy,
             "t": t, "step": k, "marking": {}, "running": running, "fired": [], "events": [],
@@ -144,6 +175,22 @@ class StoreReplay:
                            "next_state": s.next_state, "policy": s.policy, "t": s.t} for s in ep.steps],
             },
         }
+        if self.tours:
+            frame["study"] = self._study(i, ended)
+        return frame
+
+    def _study(self, i: int, ended: bool) -> dict[str, Any]:
+        """The weekly figures of the episodes finished by this frame (those before it, and this one at its end)."""
+        progress = StudyProgress()
+        done = self.episodes[: i + 1] if ended else self.episodes[:i]
+        for ep in done:
+            facts = self.tours.get(ep.id)
+            if facts is not None:
+                progress.add(facts.phase, facts.week, facts.outcome, facts.exhibits, facts.n_exhibits)
+        ep = self.episodes[i]
+        explored = self._explored[i] if ended else (self._explored[i - 1] if i else 0)
+        return {**progress.figures(), "total": len(self.tours), "phase": ep.meta.get("phase") or ep.policy,
+                "policy": ep.policy, "explored": explored, "admissible": None, "ended": ended and i == len(self.episodes) - 1}
 
     def _place_of(self, plan: str, action: str) -> str | None:
         """The id of the first place of ``plan`` that runs ``action`` (None: plan or action unknown)."""

@@ -53,3 +53,24 @@ def test_an_episode_of_an_unknown_plan_has_no_place() -> None:
     ep = StoredEpisode(1, "elsewhere", "static", 0.0, 1.0, "ended", {}, [], [])
     replay = StoreReplay([ep])
     assert replay.positions == 1 and replay.frame_at(0)["result"] == {"result": "ended", "outcome": "ended"}
+
+
+def test_a_store_replay_shows_the_weekly_figures_of_the_episodes_finished_so_far(study_store: Path) -> None:
+    from pnpy.cli.view import _tour_facts
+    from pnpy.report.metrics import phase_table, weekly_series
+
+    plain = replay_of(study_store)
+    replay = StoreReplay(plain.episodes, plain.plans, _tour_facts(str(study_store)))
+    assert "study" not in plain.frame_at(0)  # without the facts: no figures
+    first = replay.frame_at(0)["study"]
+    assert first["tours"] == 0 and first["weeks"] == [] and first["explored"] == 0
+    end = replay.frame_at(replay.positions - 1)["study"]
+    with EpisodeStore(study_store, read_only=True) as store:
+        phases, weeks = phase_table(store), weekly_series(store)
+    assert end["tours"] == 40 and end["ended"] is True
+    shown = {n: (p["tours"], round(p["exhibits_mean"], 9), round(p["completion_rate"], 9)) for n, p in end["phases"].items()}
+    assert shown == {name: (p.tours, round(p.exhibits_mean, 9), round(p.completion_rate, 9)) for name, p in phases.items()}
+    assert [w["week"] for w in end["weeks"]] == [w.week for w in weeks]
+    middle = replay.frame_at(replay.starts[20])["study"]  # the 21st episode's first step: 20 finished
+    assert middle["tours"] == 20 and set(middle["phases"]) == {"static"} and middle["phase"] == "learning"
+    assert 0 < middle["explored"] < end["explored"]
