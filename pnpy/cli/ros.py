@@ -83,7 +83,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("--view", nargs="?", const=DEFAULT_PORT, type=port_number, metavar="PORT",
                    help=f"serve the live web viewer on 127.0.0.1:PORT (default {DEFAULT_PORT}; 0: any free port)")
     p.add_argument("--control", action="store_true",
-                   help="with --view: the page gets stop and policy buttons (the node's own stop and set_policy)")
+                   help="with --view: the page gets start, stop and policy buttons (the node's own requests)")
     p.add_argument("--log-level", default="WARNING", help="Python logging level (default WARNING)")
     p.add_argument(
         "--ros-args",
@@ -185,7 +185,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         return out
 
     try:
-        on_node = None if controls is None else (lambda pnode: controls.attach(pnode.supervisor.stop))
+        on_node = None if controls is None else (lambda pnode: controls.attach(pnode.supervisor.stop, pnode.supervisor.start))
         code = serve(options, args.ros_args, prepared, sinks, node_name=args.name, on_node=on_node)
         if viewer is not None and code != EXIT_INTERRUPTED:
             from pnpy.cli.view import wait_forever

@@ -1,11 +1,13 @@
-"""What ``--control`` lets the page do: stop the run, and switch the choice policy where a run has one.
+"""What ``--control`` lets the page do: stop the run; for a ROS node also start a plan and switch the policy.
 
 Without ``--control`` the viewer is read-only: the server has no route that changes anything.
 With it, the page's buttons post a JSON command to ``/api/control`` and the server calls a
 `Controls` object on its own thread. Each command goes through the code the ROS node's control
 services use: a stop is the runner's ``request_stop`` (what the node's supervisor calls for a stop
-request), applied by the run loop before its next step; a policy switch is `PolicyControl.request`
-(the node's ``set_policy`` service), applied by the plan thread at the start of the next step.
+request), applied by the run loop before its next step; a start is the supervisor's ``start``
+(the node's ``planToExec`` topic: the plan is found, checked and queued, the running one stopped);
+a policy switch is `PolicyControl.request` (the node's ``set_policy`` service), applied by the
+plan thread at the start of the next step.
 """
 
 from __future__ import annotations
@@ -21,6 +23,14 @@ class Controls(Protocol):
 
     def policies(self) -> tuple[str, ...]:
         """The policies the page may switch to (empty: no switch)."""
+        ...
+
+    def can_start(self) -> bool:
+        """Whether the page may start a plan (a ROS node; a `pnpy run` runs its one plan)."""
+        ...
+
+    def start(self, spec: str) -> tuple[bool, str]:
+        """Ask for plan ``spec`` (a name or a file, as the node's start request); (accepted, message)."""
         ...
 
     def stop(self) -> tuple[bool, str]:
@@ -46,6 +56,12 @@ class RunControls:
     def policies(self) -> tuple[str, ...]:
         return ()
 
+    def can_start(self) -> bool:
+        return False
+
+    def start(self, spec: str) -> tuple[bool, str]:
+        return False, "pnpy run runs its one plan (pnpy ros run can start another)"
+
     def stop(self) -> tuple[bool, str]:
         runner = self.runner
         if runner is None or str(runner.executor.status) != "running":
@@ -58,21 +74,32 @@ class RunControls:
 
 
 class NodeControls:
-    """``pnpy ros run --view --control``: the node's own stop (its supervisor's, as the ``~/stop``
-    service) and policy switch (`PolicyControl.request`, as ``~/set_policy``).
+    """``pnpy ros run --view --control``: the node's own start and stop (its supervisor's, as the
+    ``planToExec`` topic and the ``~/stop`` service) and policy switch (`PolicyControl.request`,
+    as ``~/set_policy``).
 
-    The policy control exists before the node; the supervisor's stop is `attach`ed once it is up."""
+    The policy control exists before the node; the supervisor is `attach`ed once it is up."""
 
     def __init__(self, policy: Any, names: tuple[str, ...]) -> None:
         self._policy = policy
         self._names = names
         self._stop: Callable[[str], tuple[bool, str]] | None = None
+        self._start: Callable[[str], tuple[bool, str]] | None = None
 
-    def attach(self, stop: Callable[[str], tuple[bool, str]]) -> None:
+    def attach(self, stop: Callable[[str], tuple[bool, str]], start: Callable[[str], tuple[bool, str]] | None = None) -> None:
         self._stop = stop
+        self._start = start
 
     def policies(self) -> tuple[str, ...]:
         return self._names
+
+    def can_start(self) -> bool:
+        return True
+
+    def start(self, spec: str) -> tuple[bool, str]:
+        if self._start is None:
+            return False, "the node is not up yet"
+        return self._start(spec)
 
     def stop(self) -> tuple[bool, str]:
         if self._stop is None:

@@ -81,7 +81,7 @@ class ViewerServer:
         if feed.mode == "replay":
             self.info.update(positions=feed.positions, steps=list(feed.steps))
         if controls is not None:
-            self.info["control"] = {"policies": list(controls.policies())}
+            self.info["control"] = {"policies": list(controls.policies()), "start": controls.can_start()}
         self.svg = svg
         self.host = host
         self.port = port
@@ -284,7 +284,8 @@ class ViewerServer:
         return web.Response(text=self._last or "{}", content_type="application/json")
 
     async def _control(self, request: web.Request) -> web.StreamResponse:
-        """``POST /api/control`` with ``{"command": "stop"}`` or ``{"command": "policy", "policy": NAME}``.
+        """``POST /api/control`` with ``{"command": "stop"}``, ``{"command": "start", "plan": SPEC}`` or
+        ``{"command": "policy", "policy": NAME}``.
 
         Only JSON bodies are read: a page of another site cannot send one without the browser
         asking this server first (which it does not answer), so it cannot press the buttons."""
@@ -303,12 +304,17 @@ class ViewerServer:
         if command == "stop":
             done, message = controls.stop()
             return web.json_response({"ok": done, "message": message})
+        if command == "start" and isinstance(body.get("plan"), str) and body["plan"].strip():
+            done, message = controls.start(body["plan"].strip())
+            return web.json_response({"ok": done, "message": message})
         if command == "policy" and isinstance(body.get("policy"), str):
             error = controls.switch_policy(body["policy"])
             if error is not None:
                 return web.json_response({"ok": False, "message": error}, status=400)
             return web.json_response({"ok": True, "message": f"policy {body['policy']} from the next step on"})
-        raise web.HTTPBadRequest(text='commands: {"command": "stop"} or {"command": "policy", "policy": NAME}')
+        raise web.HTTPBadRequest(
+            text='commands: {"command": "stop"}, {"command": "start", "plan": SPEC}, {"command": "policy", "policy": NAME}'
+        )
 
     async def _stats(self, request: web.Request) -> web.StreamResponse:
         from aiohttp import web

@@ -369,6 +369,42 @@ def test_a_stop_request_ends_ros_run_with_exit_3(ros: Ros) -> None:
         observer.close()
 
 
+def test_the_viewers_stop_button_stops_a_ros_run_through_the_node(ros: Ros) -> None:
+    """``pnpy ros run --view 0 --control``: the page's stop command (POST /api/control) goes through
+    the node's supervisor, as a ``~/stop`` request: the goal is cancelled, the outcome is ``stopped``."""
+    pytest.importorskip("aiohttp", reason="the viewer needs aiohttp (pip install -e '.[view]')")
+    import re
+    import urllib.request
+
+    bindings = ros.bindings("hangv.ros.yaml", HANG_BINDINGS)
+    log, err = ros.tmp / "stopview.jsonl", ros.tmp / "stopview.log"
+    sent = sum(1 for e in ros.recorded() if e.get("goal") == 101)
+    args = [PY, "-m", "pnpy.cli", "ros", "run", *plan_args(PLANS / "hang.yaml", bindings, log, "pnpy_stopview"),
+            "--view", 0, "--control"]
+    with spawn(args, ros.env, err, ready=False) as proc:
+        deadline = time.monotonic() + 40
+        while time.monotonic() < deadline and sum(1 for e in ros.recorded() if e.get("goal") == 101) <= sent:
+            time.sleep(0.2)
+        found = re.search(r"live viewer at (http://127\.0\.0\.1:\d+/)", err.read_text())
+        assert found, err.read_text()
+        url = found.group(1)
+        with urllib.request.urlopen(url + "api/plan", timeout=10) as resp:
+            control = json.loads(resp.read())["control"]
+        assert control["start"] is True and "greedy" in control["policies"]
+        request = urllib.request.Request(url + "api/control", data=b'{"command": "stop"}', method="POST",
+                                         headers={"Content-Type": "application/json"})
+        with urllib.request.urlopen(request, timeout=10) as resp:
+            answer = json.loads(resp.read())
+        assert answer["ok"] is True and answer["message"].startswith("stopping"), answer
+        while time.monotonic() < deadline and "the node ended" not in err.read_text():
+            time.sleep(0.2)
+        proc.send_signal(signal.SIGINT)  # the page is served until Ctrl-C
+        assert proc.wait(30) == 3, err.read_text()
+    events = read_log(log)
+    assert events[-1]["outcome"] == "stopped"
+    assert any(e.get("event") == "action_ended" and e.get("action") == "fibHang" for e in events)
+
+
 CHOICE_BINDINGS = """\
 ros:
   server_timeout: 20

@@ -47,7 +47,9 @@ def test_the_stop_command_stops_the_run_through_the_runner() -> None:
     controls.attach(run.runner)
     with ViewerServer(LiveFeed(sink), plan_info(run.runner.plan), None, port=0, controls=controls) as server:
         info = json.loads(_get(server.url + "api/plan"))
-        assert info["control"] == {"policies": []}
+        assert info["control"] == {"policies": [], "start": False}
+        status, text = asyncio.run(post(server.url, {"command": "start", "plan": "other.yaml"}))
+        assert status == 200 and json.loads(text)["ok"] is False and "runs its one plan" in json.loads(text)["message"]
         assert asyncio.run(post(server.url, {"command": "stop"}, "text/plain"))[0] == 415  # a form of another site
         assert asyncio.run(post(server.url, "{not json"))[0] == 400
         assert asyncio.run(post(server.url, {"command": "reboot"}))[0] == 400
@@ -71,12 +73,13 @@ def test_node_controls_use_the_nodes_stop_and_policy_request() -> None:
             return None if name == "greedy" else f"unknown policy {name!r}"
 
     controls = NodeControls(Policy(), ("static", "greedy"))
-    assert controls.stop() == (False, "the node is not up yet")
-    controls.attach(lambda why: (calls.append(why) or True, "stopping tour"))
-    assert controls.policies() == ("static", "greedy")
+    assert controls.stop() == (False, "the node is not up yet") and controls.start("tour") == (False, "the node is not up yet")
+    controls.attach(lambda why: (calls.append(why) or True, "stopping tour"), lambda spec: (calls.append(spec) or True, "queued"))
+    assert controls.policies() == ("static", "greedy") and controls.can_start()
     assert controls.stop() == (True, "stopping tour") and controls.switch_policy("greedy") is None
+    assert controls.start("art") == (True, "queued")
     assert controls.switch_policy("nope") == "unknown policy 'nope'"
-    assert calls == ["stop requested from the viewer", "greedy", "nope"]
+    assert calls == ["stop requested from the viewer", "greedy", "art", "nope"]
 
 
 @pytest.mark.skipif(chromium_path() is None, reason="no Chromium on PATH (apt-get install chromium)")
@@ -92,6 +95,7 @@ def test_the_pages_stop_button_stops_the_run(tmp_path: Path, shots: Path) -> Non
             page = await browser.open(server.url)
             await page.wait_for("window.pnpyView.frames > 0 && !document.getElementById('control').hidden")
             assert await page.evaluate("document.getElementById('policy-control').hidden") is True  # nothing to switch
+            assert await page.evaluate("document.getElementById('start-control').hidden") is True  # nor to start
             await page.evaluate("document.getElementById('stop').click()")
             await page.wait_for("(window.pnpyView.lastCommand || {}).status === 200")
             assert await page.evaluate("document.getElementById('control-message').textContent") == "stopping ring6"

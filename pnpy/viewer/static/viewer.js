@@ -404,6 +404,10 @@ function controls(info) {
   if (!info.control) return;
   $("control").hidden = false;
   $("stop").addEventListener("click", () => command({ command: "stop" }));
+  if (info.control.start) {
+    $("start-control").hidden = false;
+    $("start").addEventListener("click", () => command({ command: "start", plan: $("plan-spec").value }));
+  }
   const names = info.control.policies || [];
   if (names.length) {
     $("policy-control").hidden = false;
