@@ -182,7 +182,7 @@ class LiveFeed:
 
     mode = "live"
 
-    def __init__(self, sink: LiveSink, history: int = 40, tail: int = 256) -> None:
+    def __init__(self, sink: LiveSink, history: int = 40, tail: int = 64) -> None:
         self.sink = sink
         self.state = ViewState(history)
         self.tail = tail
