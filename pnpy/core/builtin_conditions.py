@@ -88,6 +88,15 @@ class ActionClock:
     def clear(self) -> None:
         self._running.clear()
 
+    def note_running(self, plan: str, place: int, action: str, since: float) -> None:
+        """Record an action found running (not from an event): since ``since``, unless already known."""
+        self._running.setdefault((plan, place), (action, since))
+
+    def keep_only(self, places: set[tuple[str, int]]) -> None:
+        """Forget the actions not at one of ``places`` (found no longer running)."""
+        for key in [k for k in self._running if k not in places]:
+            del self._running[key]
+
     def elapsed(self, action: str, now: float) -> float | None:
         """Seconds the longest-running instance of ``action`` has run, or None if none runs."""
         best: float | None = None

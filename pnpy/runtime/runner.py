@@ -29,6 +29,7 @@ from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from typing import Any
 
+from pnpy.core.builtin_conditions import parse_builtin
 from pnpy.core.clock import Clock
 from pnpy.core.executor import GOAL, RUNNING, ChoicePolicy, Executor
 from pnpy.core.plan import Plan
@@ -115,6 +116,8 @@ class Runner:
             plan, factory, self.kb, policy, strict, observers=[self.kb, *executor_observers]
         )
         self.monitors.attach(self.executor)
+        if not reads_time(plan):
+            self.kb.track_actions_when_asked(self.executor)  # no guard asks X.elapsed: no action events for it
         self.stop_event = threading.Event()
         self.stop_reason: str = INTERRUPTED
 
@@ -199,6 +202,20 @@ class Runner:
             signal.signal(signal.SIGINT, previous)
 
         return restore
+
+
+def reads_time(plan: Plan) -> bool:
+    """Whether a guard of ``plan`` (or of its sub-plans) reads a built-in time atom (``X.elapsed>3``)."""
+    plans, seen = [plan], set()
+    while plans:
+        p = plans.pop()
+        if id(p) in seen:
+            continue
+        seen.add(id(p))
+        if any(parse_builtin(atom) is not None for t in p.transitions for atom in t.guard.atoms()):
+            return True
+        plans.extend(p.subplans.values())
+    return False
 
 
 def _knowledge(conditions: Any, bindings: Any, clock: Clock) -> KnowledgeBase:

@@ -265,3 +265,48 @@ def test_begin_step_reaches_sources_that_want_it():
     assert kb.value("x") is False
     kb.begin_step(3)
     assert kb.value("x") is True
+
+
+def test_a_run_whose_guards_read_no_time_sends_the_knowledge_base_no_action_events_until_asked():
+    from pnpy.core.executor import ActionEvent as Event
+    from pnpy.runtime.runner import reads_time
+    from tests.helpers.viewer import ScriptedRun, two_actions
+
+    plan = two_actions("first_4", "second_4")
+    assert not reads_time(plan)
+    run = ScriptedRun(plan, [])
+    kb, ex = run.runner.kb, run.runner.executor
+    assert kb.wants == frozenset()
+    run.step(3)  # first_4 started at t = 0; the third step began at t = 1.0
+    assert kb not in ex._routed().action and kb.actions.running() == []  # nothing tracked so far
+    assert (kb.value("first_4.elapsed>0.9"), kb.value("first_4.elapsed>1.2")) == (True, False)  # read from the executor
+    assert kb.wants == {Event} and kb.actions.running() == ["first_4"]
+    while run.running() != ["second_4"]:
+        run.step()
+    assert kb in ex._routed().action  # from the next step on it follows the events
+    inst = next(iter(ex.running.values()))
+    now = run.clock.now()
+    assert kb.actions.running() == ["second_4"] and kb.actions.elapsed("second_4", now) == now - inst.running_since
+    run.close()
+
+
+def test_a_run_whose_guards_read_time_tracks_actions_from_the_start():
+    from pnpy.core.diagnostics import Location
+    from pnpy.core.plan import PlanBuilder
+    from pnpy.runtime.runner import reads_time
+    from tests.helpers.viewer import ScriptedRun
+
+    b = PlanBuilder("timed", "<test>")
+    loc = Location("<test>")
+    for pid, label, m in (("init", "init", 1), ("a", "wait_9.exec", 0), ("ok", "goal", 0)):
+        b.add_place(pid, label, m, loc)
+    b.add_transition("t1", "wait_9.start", loc)
+    b.add_transition("t2", "[wait_9.elapsed>1] wait_9.interrupt", loc)
+    for src, dst in (("init", "t1"), ("t1", "a"), ("a", "t2"), ("t2", "ok")):
+        b.add_arc(src, dst, 1, loc)
+    plan = b.build()
+    assert reads_time(plan)
+    run = ScriptedRun(plan, [])
+    assert run.runner.kb.wants == {ActionEvent}
+    assert run.step(10) == "goal" and run.runner.executor.step_count == 4  # started at t 0, interrupted when > 1 s (dt 0.5)
+    run.close()

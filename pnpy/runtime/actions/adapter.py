@@ -248,6 +248,11 @@ class BoundAction(ExecutableBase):
     def progress(self) -> float | None:
         return self.action.progress if self.action is not None else None
 
+    @property
+    def running_since(self) -> float | None:
+        """Clock time of the latest start or resume while running (None: not running)."""
+        return self._segment if self.life.state == RUNNING else None
+
     def run_time(self) -> float:
         """Seconds spent running (paused time not counted): what the timeout measures."""
         if self.life.state == RUNNING and self._segment is not None:

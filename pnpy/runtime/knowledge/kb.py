@@ -33,6 +33,8 @@ from pnpy.runtime.knowledge.sources import Source, guard_source
 
 __all__ = ["KnowledgeBase"]
 
+_ACTION_EVENTS = frozenset({ActionEvent})
+
 log = logging.getLogger("pnpy.knowledge")
 
 _NOT_BUILTIN = Builtin("", "", 0.0)
@@ -61,6 +63,11 @@ class KnowledgeBase(ConditionsBase):
         self.actions = ActionClock(self._now_for_events)
         if type(self).on_event is KnowledgeBase.on_event:
             self.on_event = self.actions.on_event  # type: ignore[method-assign]  # the same call, one level less per event
+        self._tracking = True
+        """Whether the executor's action events reach `actions` (see `track_actions_when_asked`)."""
+        self._untracked: Any = None
+        """The executor whose actions are read when tracking starts late (None: tracking from the start)."""
+        self._resync = False
         self._lock = threading.Lock()
         self._fluents: dict[str, tuple[bool | None, float, float | None]] = {}
         self._events: dict[str, float] = {}
@@ -128,6 +135,9 @@ class KnowledgeBase(ConditionsBase):
         self._step = step
         self._now = self.clock.now()
         self._cache.clear()
+        if self._resync:  # tracking started during the last step: catch the actions it started
+            self._resync = False
+            self._read_running()
         for source in self._steppers:
             try:
                 source.begin_step(step)
@@ -155,6 +165,8 @@ class KnowledgeBase(ConditionsBase):
             builtin = parse_builtin(atom) or _NOT_BUILTIN
             self._builtins[atom] = builtin
         if builtin is not _NOT_BUILTIN:
+            if not self._tracking:
+                self._start_tracking()
             return builtin.holds(self.actions.elapsed(builtin.action, self._now))
         with self._lock:
             if atom in self._event_names:
@@ -180,8 +192,47 @@ class KnowledgeBase(ConditionsBase):
 
     # -- observer: action start times for the built-ins ----------------------------------------
 
-    wants = frozenset({ActionEvent})
-    """As an executor observer the knowledge base reads action events only (`ActionClock`)."""
+    @property
+    def wants(self) -> frozenset[type]:
+        """As an executor observer the knowledge base reads action events only (`ActionClock`), and
+        none while no built-in time atom was asked of a run that `track_actions_when_asked`."""
+        return _ACTION_EVENTS if self._tracking else frozenset()
+
+    def track_actions_when_asked(self, executor: Any) -> None:
+        """Read no action events of ``executor``'s run until a built-in time atom (``X.elapsed>3``,
+        ``X.timeout``) is first asked: the runner calls this when no guard of the plan reads one,
+        so the executor makes no action event for the knowledge base. When one is asked (by an
+        action, or a source), the knowledge base reads the running actions from the executor (a
+        bound action's start or resume time, else now) and follows the events from the next step on."""
+        self.actions.clear()
+        self._tracking, self._untracked, self._resync = False, executor, False
+        executor.reroute()
+
+    def _start_tracking(self) -> None:
+        self._tracking = True
+        self._resync = True
+        self._read_running()
+        if self._untracked is not None:
+            self._untracked.reroute()
+
+    def _read_running(self) -> None:
+        """Seed the action clock from the executor's running actions (sub-plans' too)."""
+        executor = self._untracked
+        if executor is None:
+            return
+        now = self.clock.now()
+        found: set[tuple[str, int]] = set()
+        stack = [executor]
+        while stack:
+            ex = stack.pop()
+            for place, inst in list(ex.running.items()):  # on its place until the plan's call, as the events say
+                since = getattr(inst, "running_since", None)  # a bound action knows; others: from now
+                self.actions.note_running(ex.path, place, inst.name, since if isinstance(since, float) else now)
+                found.add((ex.path, place))
+                child = getattr(inst, "child", None)
+                if child is not None:
+                    stack.append(child)
+        self.actions.keep_only(found)
 
     def on_event(self, event: object) -> None:
         self.actions.on_event(event)
