@@ -31,7 +31,7 @@ from typing import Any
 from pnpy.cli.common import EXIT_INTERRUPTED, UsageError
 from pnpy.cli.view import port_number
 from pnpy.settings import POLICIES
-from pnpy.viewer import DEFAULT_HOST, DEFAULT_PORT
+from pnpy.viewer import DEFAULT_PORT
 
 __all__ = ["register"]
 
@@ -164,7 +164,9 @@ def cmd_run(args: argparse.Namespace) -> int:
 
             controls = NodeControls(prepared.policy, tuple(POLICIES))
         try:
-            viewer, live = _start_viewer(args.view, prepared.first, controls)
+            from pnpy.cli.view import start_live_viewer
+
+            viewer, live = start_live_viewer("pnpy ros run", args.view, prepared.first, controls)
         except UsageError:
             prepared.close()
             if log_stream is not None:
@@ -206,19 +208,6 @@ def cmd_run(args: argparse.Namespace) -> int:
         else:
             print(f"plan failed: outcome {ev.outcome} ({took})")
     return code
-
-
-def _start_viewer(port: int, plan: Any, controls: Any = None) -> tuple[Any, Any]:
-    """The live viewer's server (started: a port in use is a `UsageError`) and its sink."""
-    from pnpy.cli.view import need_aiohttp, start_viewer
-
-    need_aiohttp("--view")
-    from pnpy.viewer.live import LiveFeed, LiveSink
-
-    sink = LiveSink()
-    server = start_viewer(LiveFeed(sink), plan, DEFAULT_HOST, port, option="--view", controls=controls)
-    print(f"pnpy ros run: live viewer at {server.url}", file=sys.stderr, flush=True)
-    return server, sink
 
 
 class _Outcomes:

@@ -24,7 +24,7 @@ from typing import Any
 from pnpy.cli.common import EXIT_INTERRUPTED, EXIT_OK, EXIT_PLAN_FAILED, UsageError
 from pnpy.cli.view import port_number
 from pnpy.settings import POLICIES
-from pnpy.viewer import DEFAULT_HOST, DEFAULT_PORT
+from pnpy.viewer import DEFAULT_PORT
 
 __all__ = ["cmd_run", "register"]
 
@@ -180,14 +180,10 @@ def _report(result: Any) -> int:
 
 def _start_viewer(port: int, plan: Any, sinks: list[Any], store: Any, controls: Any = None) -> Any:
     """The live viewer's sink (added to ``sinks``) and its server, started (port errors first)."""
-    from pnpy.cli.view import need_aiohttp, start_viewer
+    from pnpy.cli.view import start_live_viewer
 
     try:
-        need_aiohttp("--view")
-        from pnpy.viewer.live import LiveFeed, LiveSink
-
-        sink = LiveSink()
-        server = start_viewer(LiveFeed(sink), plan, DEFAULT_HOST, port, option="--view", controls=controls)
+        server, sink = start_live_viewer("pnpy run", port, plan, controls)
     except UsageError:
         for s in sinks:
             _close(s)
@@ -195,7 +191,6 @@ def _start_viewer(port: int, plan: Any, sinks: list[Any], store: Any, controls: 
             store.close()
         raise
     sinks.append(sink)
-    print(f"pnpy run: live viewer at {server.url}", file=sys.stderr, flush=True)
     return server
 
 

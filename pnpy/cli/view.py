@@ -27,7 +27,7 @@ from typing import Any, TextIO
 from pnpy.cli.common import EXIT_ERROR, EXIT_OK, UsageError
 from pnpy.viewer import DEFAULT_HOST, DEFAULT_PORT
 
-__all__ = ["cmd_view", "need_aiohttp", "port_number", "register", "start_viewer", "wait_forever"]
+__all__ = ["cmd_view", "need_aiohttp", "port_number", "register", "start_live_viewer", "start_viewer", "wait_forever"]
 
 
 def port_number(text: str) -> int:
@@ -83,6 +83,19 @@ def start_viewer(
     except OSError as exc:
         why = "address already in use" if exc.errno == errno.EADDRINUSE else (exc.strerror or str(exc))
         raise UsageError(f"{option} {port}: cannot serve on {host}:{port}: {why}") from None
+
+
+def start_live_viewer(command: str, port: int, plan: Any, controls: Any = None) -> tuple[Any, Any]:
+    """``--view`` of a live run (``pnpy run``, ``pnpy ros run``): the server, started on loopback
+    (a `UsageError` without aiohttp or when the port is taken) and announced on stderr as
+    ``command``, and the `pnpy.viewer.live.LiveSink` to add to the run's sinks."""
+    need_aiohttp("--view")
+    from pnpy.viewer.live import LiveFeed, LiveSink
+
+    sink = LiveSink()
+    server = start_viewer(LiveFeed(sink), plan, DEFAULT_HOST, port, option="--view", controls=controls)
+    print(f"{command}: live viewer at {server.url}", file=sys.stderr, flush=True)
+    return server, sink
 
 
 STORE_SUFFIXES = (".db", ".sqlite", ".sqlite3")

@@ -151,8 +151,10 @@ class ObserverBase:
         """Receive one executor event (no-op here)."""
 
 
-def _wants_of(observer: object) -> frozenset[type] | None:
-    wants = observer.wants if isinstance(observer, ObserverBase) else getattr(observer, "wants", None)  # optional hook
+def wants_of(watcher: object) -> frozenset[type] | None:
+    """The event types an observer (or a monitor sink) says it reads: its optional ``wants``
+    (declared in `ObserverBase` and `pnpy.runtime.monitors.sink.SinkBase`); None: all."""
+    wants = getattr(watcher, "wants", None)  # an optional hook: a plain object with on_event alone has none
     return None if wants is None else frozenset(wants)
 
 
@@ -169,7 +171,7 @@ class _Routes:
 
     @classmethod
     def of(cls, observers: list[Observer], version: int) -> _Routes:
-        wants = [(o, _wants_of(o)) for o in observers]
+        wants = [(o, wants_of(o)) for o in observers]
 
         def reading(kind: type) -> tuple[Observer, ...]:
             return tuple(o for o, w in wants if w is None or kind in w)
@@ -703,3 +705,18 @@ class SubPlanExecutable(ExecutableBase):
     @property
     def failed(self) -> bool:
         return self.child.status == FAIL
+
+
+def running_executors(root: Executor) -> list[Executor]:
+    """``root`` and the executors of the sub-plans running in it, recursively (safe to call from
+    another thread: a ``running`` dict that changes while it is copied is skipped)."""
+    out, stack = [], [root]
+    while stack:
+        ex = stack.pop()
+        out.append(ex)
+        try:
+            running = list(ex.running.values())  # one C-level copy
+        except RuntimeError:  # changed size while copied (not expected under the GIL)
+            continue
+        stack.extend(inst.child for inst in running if isinstance(inst, SubPlanExecutable))
+    return out

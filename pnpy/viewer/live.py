@@ -31,7 +31,7 @@ from collections import deque
 from itertools import repeat
 from typing import Any, Protocol
 
-from pnpy.core.executor import ActionEvent, Executor, SubPlanExecutable, TransitionFired
+from pnpy.core.executor import ActionEvent, Executor, SubPlanExecutable, TransitionFired, running_executors
 from pnpy.core.states import EventKind
 from pnpy.runtime.monitors.events import ActionEngagement, ActionError, RunEnded, RunEvent, RunStarted, to_dict
 from pnpy.runtime.monitors.hub import Monitors
@@ -163,20 +163,6 @@ def _take(queue: deque[Any]) -> list[Any]:
     return list(map(deque.popleft, repeat(queue, len(queue))))
 
 
-def _executors_of(root: Executor) -> list[Executor]:
-    """``root`` and the executors of the sub-plans running in it, recursively."""
-    out, stack = [], [root]
-    while stack:
-        ex = stack.pop()
-        out.append(ex)
-        try:
-            running = list(ex.running.values())  # one C-level copy
-        except RuntimeError:  # changed size while copied (not expected under the GIL)
-            continue
-        stack.extend(inst.child for inst in running if isinstance(inst, SubPlanExecutable))
-    return out
-
-
 class LiveFeed:
     """Frames of a live run for the server (see the module docstring); call ``poll`` on one thread only."""
 
@@ -257,7 +243,7 @@ class LiveFeed:
             # this anchor and the last one (the executor's bare events carry steps, not times)
             self._anchors = (self._anchors[1], (ex.step_count + 1, now))
         if ex is not None:
-            for found in _executors_of(ex):  # sub-plans too: their events name their places
+            for found in running_executors(ex):  # sub-plans too: their events name their places
                 self._executors[found.path] = found
         for note in notes:
             if type(note) is RunStarted:

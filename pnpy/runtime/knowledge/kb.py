@@ -28,7 +28,7 @@ from typing import Any
 
 from pnpy.core.builtin_conditions import ActionClock, Builtin, parse_builtin
 from pnpy.core.clock import Clock, VirtualClock
-from pnpy.core.executor import ActionEvent, ConditionsBase
+from pnpy.core.executor import ActionEvent, ConditionsBase, running_executors
 from pnpy.runtime.knowledge.sources import Source, guard_source
 
 __all__ = ["KnowledgeBase"]
@@ -222,16 +222,11 @@ class KnowledgeBase(ConditionsBase):
             return
         now = self.clock.now()
         found: set[tuple[str, int]] = set()
-        stack = [executor]
-        while stack:
-            ex = stack.pop()
+        for ex in running_executors(executor):
             for place, inst in list(ex.running.items()):  # on its place until the plan's call, as the events say
                 since = getattr(inst, "running_since", None)  # a bound action knows; others: from now
                 self.actions.note_running(ex.path, place, inst.name, since if isinstance(since, float) else now)
                 found.add((ex.path, place))
-                child = getattr(inst, "child", None)
-                if child is not None:
-                    stack.append(child)
         self.actions.keep_only(found)
 
     def on_event(self, event: object) -> None:

@@ -24,7 +24,7 @@ from typing import Any
 
 from pnpy.core.clock import Clock
 from pnpy.core.executable import ExecutableBase, exit_status_of
-from pnpy.core.executor import ActionEvent, Executor, PlanEnded, StepStarted, SubPlanExecutable, TransitionFired
+from pnpy.core.executor import ActionEvent, Executor, PlanEnded, StepStarted, SubPlanExecutable, TransitionFired, wants_of
 from pnpy.core.plan import Plan
 from pnpy.core.states import EventKind
 from pnpy.runtime.monitors.events import (
@@ -49,11 +49,6 @@ log = logging.getLogger("pnpy.monitors")
 
 status_of = exit_status_of
 """(status, reason) of an executable as it leaves its place (`Executable.exit_status`)."""
-
-def _wants_of(sink: Any) -> frozenset[type] | None:
-    wants = sink.wants if isinstance(sink, SinkBase) else getattr(sink, "wants", None)  # optional for a plain sink
-    return None if wants is None else frozenset(wants)
-
 
 _FROM_ACTIONS = frozenset({ActionStarted, ActionEnded, ActionInterrupted, ActionResumed, ActionError, MarkingChanged})
 """Hub events made from the executor's `ActionEvent`s (marking changes: a sub-plan's start)."""
@@ -123,7 +118,7 @@ class Monitors:
         """Which hub events some sink wants (read again when the list of sinks changed)."""
         wanted: set[type] = set()
         for sink in self.sinks:
-            wants = _wants_of(sink)
+            wants = wants_of(sink)
             wanted |= HUB_EVENTS if wants is None else wants
         self._wanted = frozenset(wanted)
         self._wired = len(self.sinks)
