@@ -276,7 +276,7 @@ def main(argv: list[str] | None = None) -> int:
                 cases["py_trees one"] = lambda: py_trees_one_per_tick(steps)
                 cases["py_trees whole"] = lambda: py_trees_whole_sequence(max(200, steps // 50))
         r = interleaved(repeat, cases)
-        rv = interleaved(1 if args.quick else 5, view_cases) if view_cases else {}
+        rv = interleaved(1 if args.quick else 9, view_cases) if view_cases else {}
         view_counts = view.close() if view is not None else None
         lines_seq = _lines_per_step(lambda: bound_step(seq, steps, log), log_path, steps)
 

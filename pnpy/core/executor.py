@@ -23,7 +23,7 @@ import logging
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from operator import methodcaller
-from typing import Any, Protocol
+from typing import Any, NamedTuple, Protocol
 
 from pnpy.core.choice_defaults import PlanDefaults
 from pnpy.core.executable import Executable, ExecutableBase, ExecutableFactory, subplan_factory
@@ -101,13 +101,18 @@ class ActionEvent:
     reason: str | None = None
 
 
-@quick_init
-@dataclass(frozen=True)
-class TransitionFired:
+class TransitionFired(NamedTuple):
+    """A transition fired (``transition``: its index in the plan; ``chosen_by``: the policy that
+    chose it in a conflict). A named tuple, the one event of every step that fires: the executor
+    makes it with ``tuple.__new__``, in a fifth of a frozen dataclass's time."""
+
     step: int
     transition: int
     plan: str
     chosen_by: str | None = None
+
+
+_new_tuple = tuple.__new__
 
 
 @quick_init
@@ -158,23 +163,28 @@ def wants_of(watcher: object) -> frozenset[type] | None:
     return None if wants is None else frozenset(wants)
 
 
+Reader = Callable[[object], None]
+"""An observer's ``on_event``, as routed (bound once per routing: one call per event)."""
+
+
 @dataclass(frozen=True)
 class _Routes:
-    """Which observers read each event type; remade when the observers or their wants change."""
+    """The ``on_event`` of the observers that read each event type; remade when the observers or
+    their wants change."""
 
     size: int
     version: int
-    step: tuple[Observer, ...]
-    fired: tuple[Observer, ...]
-    action: tuple[Observer, ...]
-    ended: tuple[Observer, ...]
+    step: tuple[Reader, ...]
+    fired: tuple[Reader, ...]
+    action: tuple[Reader, ...]
+    ended: tuple[Reader, ...]
 
     @classmethod
     def of(cls, observers: list[Observer], version: int) -> _Routes:
         wants = [(o, wants_of(o)) for o in observers]
 
-        def reading(kind: type) -> tuple[Observer, ...]:
-            return tuple(o for o, w in wants if w is None or kind in w)
+        def reading(kind: type) -> tuple[Reader, ...]:
+            return tuple(o.on_event for o, w in wants if w is None or kind in w)
 
         return cls(
             len(observers), version, reading(StepStarted), reading(TransitionFired), reading(ActionEvent), reading(PlanEnded)
@@ -274,6 +284,13 @@ class Executor:
     def marking(self) -> list[int]:
         return self.game.marking
 
+    def calls_of(self, transition: int) -> tuple[tuple[EventKind, str, int, bool], ...]:
+        """The calls firing ``transition`` makes, in order, one per place: (kind, action, place,
+        sub-plan?). Each makes the `ActionEvent` of its kind, unless an end, interrupt or resume
+        finds nothing on its place; a reader of `TransitionFired` can name them without reading
+        action events (the live viewer does)."""
+        return self._calls[transition]
+
     def reroute(self) -> None:
         """Read the observers' `wants` again (an observer calls this when its wants change;
         adding or removing an observer is noticed without it)."""
@@ -309,7 +326,9 @@ class Executor:
         k = self.step_count
         readers = self._routed().step
         if readers:
-            self._deliver(readers, StepStarted(k, self.path))
+            started = StepStarted(k, self.path)
+            for read in readers:
+                read(started)
         self._begin_step(k)
         self._cache.clear()
         running = self.running
@@ -374,7 +393,9 @@ class Executor:
             game.fire(t)
             readers = self._routes.fired
             if readers:
-                self._deliver(readers, TransitionFired(self.step_count, t, self.path, chosen.get(t)))
+                fired = _new_tuple(TransitionFired, (self.step_count, t, self.path, chosen.get(t)))
+                for read in readers:
+                    read(fired)
             for kind, action, place, sub in calls[t]:
                 self._apply(kind, action, place, sub)
 
@@ -527,7 +548,9 @@ class Executor:
             self._call(ex, kind, place)
         readers = self._routes.action  # routed at the start of the step
         if readers:
-            self._deliver(readers, ActionEvent(self.step_count, kind, action, place, self.path, sub))
+            event = ActionEvent(self.step_count, kind, action, place, self.path, sub)
+            for read in readers:
+                read(event)
 
     def _create(self, action: str, place: int) -> Executable | None:
         sub = self.plan.subplans.get(action)
@@ -607,9 +630,9 @@ class Executor:
             self._deliver(readers, event)
 
     @staticmethod
-    def _deliver(readers: tuple[Observer, ...], event: object) -> None:
-        for obs in readers:
-            obs.on_event(event)
+    def _deliver(readers: tuple[Reader, ...], event: object) -> None:
+        for read in readers:
+            read(event)
 
     def _emit_action(self, kind: EventKind, action: str, place: int) -> None:
         readers = self._routed().action

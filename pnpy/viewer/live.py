@@ -5,8 +5,9 @@ The executor's thread pays for one thing only: appending each event to a bounded
 `LiveSink` is a monitor sink that reads only the hub's `RunStarted` and `RunEnded` (and what
 sinks publish: `ActionEngagement`, `ActionError`), so the hub makes no per-step event for it; on
 `RunStarted` it puts a tap among the executor's observers, which appends the executor's own bare
-events (`TransitionFired`, `ActionEvent`: the tap's `wants`, so a step in which nothing fires
-makes no event for it) to a deque of their own. When a deque is full its oldest events are
+`TransitionFired` events (the tap's `wants`: a step in which nothing fires makes no event for
+it, and the action events a transition makes are named from its calls, `Executor.calls_of`, so
+the executor makes none for the page) to a deque of their own. When a deque is full its oldest events are
 dropped. The feed counts what it missed in steps (``unseen_steps``): when a poll finds the deque
 full, or names only its ``tail``, the root plan's steps before the first event it names and after
 the last one it named before are steps whose events it never named.
@@ -66,8 +67,12 @@ class _Tap:
     """The executor observer: its ``on_event`` is the deque's ``append`` itself."""
 
     __slots__ = ("on_event",)
-    wants = frozenset({TransitionFired, ActionEvent})
-    """What the page lists (fired transitions, action calls); the marking is read from the executor."""
+    wants = frozenset({TransitionFired})
+    """What the page lists: the fired transitions and, named from each one's calls
+    (`Executor.calls_of`), the action events it made; the marking and the running actions are read
+    from the executor. One event a step, not three: the executor makes no `ActionEvent` for the
+    page (the rare ones no transition makes, a release or the stop of what still runs at the
+    end, show as the action leaving the running list)."""
 
     def __init__(self, queue: deque[object]) -> None:
         self.on_event = queue.append
@@ -89,7 +94,7 @@ class LiveSink(SinkBase):
 
     def __init__(self, maxlen: int = 512, notes: int = 4096, choices: int = 32) -> None:
         self.queue: deque[object] = deque(maxlen=maxlen)
-        """The executor's bare events (many: a fired transition and its action calls per step)."""
+        """The executor's bare events (many: the transitions fired, one or more per step)."""
         self.notes: deque[RunEvent] = deque(maxlen=notes)
         """The hub's events (few: the run's start and end, engagement records, errors), kept apart so
         that a flood of bare events never pushes them out."""
@@ -286,23 +291,21 @@ class LiveFeed:
         if kind is TransitionFired:
             assert isinstance(event, TransitionFired)
             ex = self._executors.get(event.plan)
-            if ex is not None and ex.path == state.plan:
+            if ex is None:  # a sub-plan that started and ended between two polls
+                return
+            if ex.path == state.plan:
                 tid = ex.plan.transitions[event.transition].id
                 state.fired.append((tid, event.step))
                 if event.chosen_by:
                     state.apply({"event": "transition_taken", "step": event.step, "plan": event.plan, "transition": tid,
                                  "label": ex.plan.transitions[event.transition].name, "chosen_by": event.chosen_by})
+            for call, action, place, sub in ex.calls_of(event.transition):  # the action events it made
+                self._apply_action(ex, call, action, place, sub, event.step, now)
             return
         if kind is ActionEvent:
             assert isinstance(event, ActionEvent)
-            found = _KINDS.get(event.kind)
-            if found is not None:
-                name, status = found
-                ex = self._executors.get(event.plan)
-                places = ex.plan.places if ex is not None else ()
-                place = places[event.place].id if 0 <= event.place < len(places) else str(event.place)
-                state.apply({"event": name, "t": self.time_of(event.step, now), "step": event.step, "plan": event.plan,
-                             "action": event.action, "place": place, "status": status, "subplan": event.subplan})
+            self._apply_action(self._executors.get(event.plan), event.kind, event.action, event.place, event.subplan,
+                               event.step, now, event.plan)
             return
         if isinstance(event, RunEvent):
             if kind is RunStarted:
@@ -315,6 +318,17 @@ class LiveFeed:
                 self._executors = {ex.path: ex} if ex is not None else {}
             if kind in (RunStarted, RunEnded, ActionEngagement, ActionError):
                 state.apply(to_dict(event))
+
+    def _apply_action(self, ex: Executor | None, kind: EventKind, action: str, place: int, subplan: bool, step: int,
+                      now: float | None, plan: str | None = None) -> None:
+        found = _KINDS.get(kind)
+        if found is None:
+            return
+        name, status = found
+        places = ex.plan.places if ex is not None else ()
+        pid = places[place].id if 0 <= place < len(places) else str(place)
+        self.state.apply({"event": name, "t": self.time_of(step, now), "step": step, "plan": ex.path if ex is not None else plan,
+                          "action": action, "place": pid, "status": status, "subplan": subplan})
 
     # -- the executor's snapshot ----------------------------------------------------------------
 

@@ -212,7 +212,7 @@ def test_a_hub_without_sinks_reads_no_executor_events_and_a_new_sink_is_routed()
     runner = Runner(load_plan(RUN / "one_action.pnml"), Bindings.of({"act": NewStyle}), VirtualClock(dt=0.1))
     hub, ex = runner.monitors, runner.executor
     assert hub.wants == frozenset() and hub in ex.observers
-    assert hub not in ex._routed().step + ex._routed().action + ex._routed().ended
+    assert hub.on_event not in ex._routed().step + ex._routed().action + ex._routed().ended
     got: list[Any] = []
 
     class Ends(SinkBase):

@@ -278,12 +278,12 @@ def test_a_run_whose_guards_read_no_time_sends_the_knowledge_base_no_action_even
     kb, ex = run.runner.kb, run.runner.executor
     assert kb.wants == frozenset()
     run.step(3)  # first_4 started at t = 0; the third step began at t = 1.0
-    assert kb not in ex._routed().action and kb.actions.running() == []  # nothing tracked so far
+    assert kb.on_event not in ex._routed().action and kb.actions.running() == []  # nothing tracked so far
     assert (kb.value("first_4.elapsed>0.9"), kb.value("first_4.elapsed>1.2")) == (True, False)  # read from the executor
     assert kb.wants == {Event} and kb.actions.running() == ["first_4"]
     while run.running() != ["second_4"]:
         run.step()
-    assert kb in ex._routed().action  # from the next step on it follows the events
+    assert kb.on_event in ex._routed().action  # from the next step on it follows the events
     inst = next(iter(ex.running.values()))
     now = run.clock.now()
     assert kb.actions.running() == ["second_4"] and kb.actions.elapsed("second_4", now) == now - inst.running_since

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pnpy.core.clock import VirtualClock
 from pnpy.core.executable import scripted_factory
+from pnpy.core.executor import ActionEvent
 from pnpy.formats.loader import load_plan
 from pnpy.runtime.monitors.events import ActionStarted, MarkingChanged, StepDone, TransitionTaken
 from pnpy.runtime.runner import Runner
@@ -19,9 +20,46 @@ def test_the_hub_makes_no_per_step_event_for_the_viewer() -> None:
     assert not any(hub.sink_wants(kind) for kind in (StepDone, MarkingChanged, TransitionTaken, ActionStarted))
     run.step(20)
     assert [type(e).__name__ for e in sink.notes] == ["RunStarted", "RunEnded"]
-    assert {type(e).__name__ for e in sink.queue} == {"RunMark", "TransitionFired", "ActionEvent"}  # the tap's wants
+    assert {type(e).__name__ for e in sink.queue} == {"RunMark", "TransitionFired"}  # the tap's wants: no ActionEvent
     run.close()
     assert sink.closed and sink._tap not in run.runner.executor.observers  # closing takes the tap away
+
+
+class _ActionRecorder:
+    """An executor observer that reads the action events the tap does not ask for."""
+
+    wants = frozenset({ActionEvent})
+
+    def __init__(self) -> None:
+        self.seen: list[tuple[str, str, str]] = []
+
+    def on_event(self, event: object) -> None:
+        assert isinstance(event, ActionEvent)
+        self.seen.append((event.plan, event.action, event.kind.value))
+
+
+def test_the_page_names_the_action_events_each_fired_transition_made() -> None:
+    plan = load_plan(FIXTURES / "run" / "subplan" / "parent.pnml")
+    sink, recorder = LiveSink(), _ActionRecorder()
+    feed = LiveFeed(sink, history=200, tail=10_000)
+    clock = VirtualClock(dt=0.1)
+    runner = Runner(plan, scripted_factory({}, default=2), clock, [sink])
+    ex, hub = runner.executor, runner.monitors
+    ex.observers.append(recorder)  # before the start: sub-plan executors copy the list
+    hub.start()
+    for _ in range(30):
+        if ex.step() != "running":
+            break
+        hub.end_step()
+        clock.tick()
+        feed.poll()
+    words = {"started": "start", "ended": "end", "interrupted": "interrupt", "resumed": "resume", "failed": "fail"}
+    listed = [(e["plan"], *e["text"].rsplit(" ", 1)) for e in reversed(feed.poll()["events"])
+              if e["kind"] in ("start", "end", "fail", "interrupt", "resume")]
+    named = [(plan_path, action, words[word]) for plan_path, action, word in listed]
+    assert len(recorder.seen) > 6 and any("/" in p for p, _, _ in recorder.seen)
+    assert named == recorder.seen  # sub-plans' actions too, in the executor's order
+    runner.monitors.close()
 
 
 def test_sub_plan_actions_are_listed_with_their_path() -> None:

@@ -119,10 +119,10 @@ def _get(url: str) -> str:
 def test_the_feed_counts_the_steps_whose_events_the_deque_dropped() -> None:
     sink = LiveSink(maxlen=8)
     run = ScriptedRun(ring(), [sink])
-    run.step(50)  # nothing drains the deque; each step makes 3 bare events (a transition, an end, a start)
+    run.step(50)  # nothing drains the deque; each step fires one transition: one bare event (its calls are named from it)
     assert len(sink.queue) == 8 and [type(e).__name__ for e in sink.notes] == ["RunStarted"]  # kept apart
     first = sink.queue[0].step  # type: ignore[attr-defined]
-    assert 45 <= first <= 48
+    assert first == 50 - 8 + 1
     feed = LiveFeed(sink)
     frame = feed.poll()
     assert frame["unseen_steps"] == first - 1 and frame["dropped"] == 0 and frame["plan"] == "ring6"
