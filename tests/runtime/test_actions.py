@@ -288,6 +288,20 @@ def test_fork_with_two_same_named_actions_gets_two_instances():
     assert [e.status for e in sink.of(ActionEnded)] == ["finished", "finished"]
 
 
+def test_each_start_of_a_place_gets_a_context_of_its_own():
+    factory = bind(plan("fork_same"), Bindings.of({"goto_*": Counting}), VirtualClock())
+    place = next(i for (name, i) in factory.specs if name.startswith("goto_"))
+    name = next(n for (n, i) in factory.specs if i == place)
+    first, second = factory(name, place), factory(name, place)
+    first.start()
+    second.start()
+    assert first.action is not None and second.action is not None
+    a, b = first.action.ctx, second.action.ctx
+    assert a is not b and vars(a) == vars(b) and a.place == place and a.name == name
+    a.note = "mine"  # type: ignore[attr-defined]  # what one instance keeps on its context stays its own
+    assert not hasattr(b, "note")
+
+
 def test_sub_plan_actions_are_bound_and_run():
     Counting.made.clear()
     sink = Events()

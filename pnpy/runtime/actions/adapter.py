@@ -77,6 +77,35 @@ def legacy_on_stop(cls: type[Action]) -> bool:
     return found
 
 
+@dataclass(frozen=True)
+class _Hooks:
+    """Which hooks an action class overrides (the base class's are no-ops: not called)."""
+
+    on_start: bool
+    on_stop: str | None
+    """None: not overridden; "legacy": the one-argument form; "status": ``on_stop(status, reason)``."""
+
+
+_HOOKS: dict[type[Action], _Hooks] = {}
+
+
+def _hooks_of(cls: type[Action]) -> _Hooks:
+    """The hooks of ``cls`` worth calling (read once per class)."""
+    found = _HOOKS.get(cls)
+    if found is None:
+        stop = None if cls.on_stop is Action.on_stop else ("legacy" if legacy_on_stop(cls) else "status")
+        found = _HOOKS[cls] = _Hooks(cls.on_start is not Action.on_start, stop)
+    return found
+
+
+def _context_like(proto: ActionContext) -> ActionContext:
+    """A new `ActionContext` with the fields of ``proto`` (each instance gets its own; the
+    dataclass's ``__init__`` with its defaults costs four times this)."""
+    ctx: ActionContext = object.__new__(ActionContext)
+    ctx.__dict__.update(proto.__dict__)
+    return ctx
+
+
 def legacy_stop_reason(status: str, reason: str | None) -> str:
     """The one string the one-argument ``on_stop(reason)`` was given for (status, reason)."""
     if status == FAILED or (status == ENDED and reason):
@@ -103,11 +132,14 @@ class ActionSpec:
 class BoundAction(ExecutableBase):
     """One action instance in one action place, as the executor drives it."""
 
-    def __init__(self, spec: ActionSpec, clock: Clock, kb: Any = None) -> None:
+    def __init__(self, spec: ActionSpec, clock: Clock, kb: Any = None, context: ActionContext | None = None) -> None:
         self.spec = spec
         self.name = spec.name
         self.clock = clock
         self.kb = kb
+        self._context = context
+        """The context every start of this place gets a copy of (the factory makes it once per
+        place; None: made from the spec at start)."""
         self.life = Lifecycle()
         self.action: Action | None = None
         self.started_at: float | None = None
@@ -117,7 +149,7 @@ class BoundAction(ExecutableBase):
         self._segment: float | None = None
         self._run_time = 0.0
         self._stopped = False
-        self.log = _logger(f"pnpy.actions.{spec.action or spec.name}")
+        self.log = context.log if context is not None else _logger(f"pnpy.actions.{spec.action or spec.name}")
 
     # -- the Executable protocol --------------------------------------------------------------
 
@@ -125,28 +157,26 @@ class BoundAction(ExecutableBase):
         """``X.start``: make the action object and run its ``on_start``."""
         if self.life.state != IDLE:
             return
-        ctx = ActionContext(
-            name=self.spec.name,
-            place=self.spec.place,
-            plan=self.spec.plan,
-            action=self.spec.action,
-            robot=self.spec.robot,
-            args=self.spec.args,
-            clock=self.clock,
-            kb=self.kb,
-            log=self.log,
-        )
+        ctx = _context_like(self._context) if self._context is not None else self._new_context()
         now = self.clock.now()
         self.started_at = now
         self._segment = now
         self.life.trigger("start")
         try:
-            self.action = self.spec.cls(ctx)
+            action = self.action = self.spec.cls(ctx)
         except Exception as exc:
             self._fail_from(exc, "creating")
             return
-        self.action.started_at = now
-        self._hook(self.action.on_start, "on_start")
+        action.started_at = now
+        if _hooks_of(type(action)).on_start:
+            self._hook(action.on_start, "on_start")
+
+    def _new_context(self) -> ActionContext:
+        spec = self.spec
+        return ActionContext(
+            name=spec.name, place=spec.place, plan=spec.plan, action=spec.action, robot=spec.robot, args=spec.args,
+            clock=self.clock, kb=self.kb, log=self.log,
+        )
 
     def step(self) -> None:
         """One plan step: apply reported outcomes, enforce the timeout, then ``on_step``."""
@@ -162,7 +192,15 @@ class BoundAction(ExecutableBase):
             self.log.warning("%s timed out after %.3g s: interrupting it", self.name, self.run_time())
             self._fail("timeout")
             return
-        if self._hook(action.on_step, "on_step") and action._outcome is not None:
+        try:  # _hook, inlined: once per step of every running action
+            action.on_step()
+        except ActionFailed as exc:
+            self._fail(exc.reason)
+            return
+        except Exception as exc:
+            self._fail_from(exc, "on_step")
+            return
+        if action._outcome is not None:
             self._apply_outcome()
 
     def end(self) -> None:
@@ -315,8 +353,11 @@ class BoundAction(ExecutableBase):
         action = self.action
         if action is None:
             return
+        form = _hooks_of(type(action)).on_stop
+        if form is None:
+            return
         try:
-            if legacy_on_stop(type(action)):
+            if form == "legacy":
                 action.on_stop(legacy_stop_reason(status, reason))  # type: ignore[call-arg]
             else:
                 action.on_stop(status, reason)
@@ -342,6 +383,8 @@ class ActionFactory(ExecutableFactoryBase):
         self.kb = kb
         self.subplan_specs = dict(subplan_specs or {})
         self.on_create = on_create
+        self._contexts: dict[int, ActionContext] = {}
+        """Per place: the context each of its instances gets a copy of at start."""
         # Sub-plans share the parent's factory (the executor passes only name and place), so
         # also know their places by (name, place); the root plan's own places come first.
         self._all = dict(self.specs)
@@ -353,7 +396,10 @@ class ActionFactory(ExecutableFactoryBase):
         spec = self._all.get((name, place)) or self._by_name(name)
         if spec is None:
             raise LookupError(f"action {name!r} (place {place}) was not bound")
-        bound = BoundAction(spec, self.clock, self.kb)
+        context = self._contexts.get(id(spec))  # the specs live as long as the factory
+        if context is None:
+            context = self._contexts[id(spec)] = BoundAction(spec, self.clock, self.kb)._new_context()
+        bound = BoundAction(spec, self.clock, self.kb, context)
         if self.on_create is not None:
             self.on_create(bound)
         return bound
