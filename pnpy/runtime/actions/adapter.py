@@ -172,6 +172,7 @@ class BoundAction(ExecutableBase):
             self._hook(action.on_start, "on_start")
 
     def _new_context(self) -> ActionContext:
+        """The context of this place's actions, made from its spec (the factory keeps one per place)."""
         spec = self.spec
         return ActionContext(
             name=spec.name, place=spec.place, plan=spec.plan, action=spec.action, robot=spec.robot, args=spec.args,
