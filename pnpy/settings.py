@@ -63,6 +63,10 @@ class LearnerConfig:
     on the museum, docs/museum.md)."""
     bonus_scale: float = 1.0
     """Factor on the whole exploration bonus."""
+    bonus_range: str = "horizon"
+    """The range in the bonus's (range)/(sigma N) term: "horizon" (the paper's H - h) or "bound" (the
+    option's return bound from the nets, with `net_bounds`: measured better on three visitor models
+    and much worse on the other gallery, so not the default; docs/museum.md, "The bonus's range")."""
     untried: str = "propagate"
     """How an untried pair's optimism spreads: "propagate" (its state is worth the pair's bound)
     or "local" (tried when its state is reached, the state worth its best tried action)."""
@@ -115,6 +119,7 @@ PAPER_LEARNER = LearnerConfig(
     stage_counts=True,
     cap_q=False,
     bonus="hoeffding",
+    bonus_range="horizon",
     net_bounds=False,
     condition_features=False,
     reward_all_steps=True,

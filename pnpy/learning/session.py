@@ -150,6 +150,7 @@ class LearningSession:
             cap_q=cfg.cap_q,
             bonus=cfg.bonus,
             bonus_scale=cfg.bonus_scale,
+            bonus_range=cfg.bonus_range,
             untried=cfg.untried,
             greedy_pessimism=cfg.greedy_pessimism,
             optimism=cfg.optimism,

@@ -36,6 +36,11 @@ OPTIMISM = ("path", "step")
 bonuses of a whole path add up) or "step" (the bonus of the pair taken now only; what follows is
 valued by the greedy policy's lower confidence bound, so a subtree full of rarely tried pairs does not
 draw every tour into it)."""
+BONUS_RANGES = ("bound", "horizon")
+"""The range in the bonus's second term, (range)/(sigma N): "horizon" (the paper's H - h, the most
+any return from stage h can be) or "bound" (the pair's own return bound where `set_allowed` gave
+one, at most H - h: an option that can earn at most two more rewarded steps is not explored as if
+it could earn twenty; the same as "horizon" when no bounds are given)."""
 _LOCAL_MARGIN = 1e-6
 UNTRIED = ("local", "propagate")
 """How optimism for untried pairs spreads (optimistic mode): "propagate" (Azar et al.: a state with
@@ -128,6 +133,7 @@ class UCBVI:
         optimism: str = "path",
         shared_cap: float = math.inf,
         memory: float = math.inf,
+        bonus_range: str = "horizon",
     ) -> None:
         self.n_states = _positive_int(n_states, "n_states")
         self.n_actions = _positive_int(n_actions, "n_actions")
@@ -142,6 +148,9 @@ class UCBVI:
             raise ValueError(f"bonus must be one of {', '.join(BONUSES)}, got {bonus!r}")
         self.bonus = bonus
         self.bonus_scale = _non_negative(bonus_scale, "bonus_scale")
+        if bonus_range not in BONUS_RANGES:
+            raise ValueError(f"bonus_range must be one of {', '.join(BONUS_RANGES)}, got {bonus_range!r}")
+        self.bonus_range = bonus_range
         if untried not in UNTRIED:
             raise ValueError(f"untried must be one of {', '.join(UNTRIED)}, got {untried!r}")
         self.untried = untried
@@ -207,10 +216,10 @@ class UCBVI:
         reward: str | RewardFn = "observed",
     ) -> UCBVI:
         """The paper's configuration: untried pairs at Q = 0, one set of counts per stage, Q not
-        capped, the Hoeffding-style bonus."""
+        capped, the Hoeffding-style bonus over the horizon's range."""
         return cls(
             n_states, n_actions, horizon, sigma=sigma, seed=seed, optimistic_init=False, reward=reward,
-            stage_counts=True, cap_q=False, bonus="hoeffding",
+            stage_counts=True, cap_q=False, bonus="hoeffding", bonus_range="horizon",
         )
 
     # ---- acting -----------------------------------------------------------------------------------
@@ -494,7 +503,8 @@ class UCBVI:
             q += stage.pair_reward.view()
         if bonus:
             cap = self._cap[h]
-            raw = self._bonus(stage, pairs, weighted, v_seen, expected_v, counts) + cap / (self.sigma * counts)
+            scale = np.minimum(cap, self._pair_bounds(stage)) if self._bounds and self.bonus_range == "bound" else cap
+            raw = self._bonus(stage, pairs, weighted, v_seen, expected_v, counts) + scale / (self.sigma * counts)
             added = np.minimum(self.bonus_scale * raw, cap)
             q += added
             self._bonus_q[h] = added

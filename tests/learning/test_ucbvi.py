@@ -426,6 +426,28 @@ def test_bonus_and_value_cap_follow_algorithm_2() -> None:
         assert agent.q_values(2, 0)[0] == pytest.approx(0.3 + min(math.sqrt(1 / n) + 1 / (sigma * n), 1.0))
 
 
+@pytest.mark.parametrize("bonus_range", ["bound", "horizon"])
+def test_the_bonus_range_is_the_pairs_return_bound_or_the_horizon(bonus_range: str) -> None:
+    """sqrt(1/N) + range/(sigma N): range min(H - h, the pair's bound) with "bound", H - h with "horizon"."""
+    n, sigma, horizon = 4, 20.0, 10
+    agent = UCBVI(2, 2, horizon, sigma=sigma, bonus_range=bonus_range)
+    agent.set_allowed(0, [0, 1], bounds=[2.0, math.inf])
+    for _ in range(n):
+        for a in (0, 1):
+            agent.observe(0, 0, a, 0.0, 1, terminal=True)
+    agent.end_episode()
+    explained = agent.explain(0, 0, [0, 1])
+    bounded = 2.0 if bonus_range == "bound" else horizon
+    assert explained[0][1] == pytest.approx(math.sqrt(1 / n) + bounded / (sigma * n))
+    assert explained[1][1] == pytest.approx(math.sqrt(1 / n) + horizon / (sigma * n))  # unbounded: H - h
+
+
+def test_the_bonus_ranges_over_the_horizon_unless_asked() -> None:
+    assert UCBVI.paper(2, 2, 5).bonus_range == "horizon" and UCBVI(2, 2, 5).bonus_range == "horizon"
+    with pytest.raises(ValueError, match="bonus_range"):
+        UCBVI(2, 2, 5, bonus_range="wide")
+
+
 @pytest.mark.parametrize("scale", [0.0, 0.25, 1.0])
 def test_bonus_scale_multiplies_the_whole_bonus(scale: float) -> None:
     n, sigma = 4, 20.0
