@@ -7,8 +7,8 @@ sinks publish: `ActionEngagement`, `ActionError`), so the hub makes no per-step 
 `RunStarted` it puts a tap among the executor's observers, which appends the executor's own bare
 `TransitionFired` events (the tap's `wants`: a step in which nothing fires makes no event for
 it, and the action events a transition makes are named from its calls, `Executor.calls_of`, so
-the executor makes none for the page) to a deque of their own. When a deque is full its oldest events are
-dropped. The feed counts what it missed in steps (``unseen_steps``): when a poll finds the deque
+the executor makes none for the page) to a deque of their own. When a deque is full its oldest
+events are dropped. The feed counts what it missed in steps (``unseen_steps``): when a poll finds the deque
 full, or names only its ``tail``, the root plan's steps before the first event it names and after
 the last one it named before are steps whose events it never named.
 
@@ -32,7 +32,7 @@ from collections import deque
 from itertools import repeat
 from typing import Any, Protocol
 
-from pnpy.core.executor import ActionEvent, Executor, SubPlanExecutable, TransitionFired, running_executors
+from pnpy.core.executor import Executor, SubPlanExecutable, TransitionFired, running_executors
 from pnpy.core.states import EventKind
 from pnpy.runtime.monitors.events import ActionEngagement, ActionError, RunEnded, RunEvent, RunStarted, to_dict
 from pnpy.runtime.monitors.hub import Monitors
@@ -46,10 +46,10 @@ _KINDS = {
     EventKind.RESUME: ("action_resumed", None),
     EventKind.END: ("action_ended", "ended"),
     EventKind.FAIL: ("action_ended", "failed"),
-    EventKind.RELEASE: ("action_ended", "released"),
     EventKind.INTERRUPT: ("action_interrupted", None),
 }
-"""Bare action events -> (the log's event name, status); ERROR comes as the hub's `ActionError`."""
+"""The kinds of a transition's calls -> (the log's event name, status); an action's error comes as the
+hub's `ActionError`."""
 
 
 class Choice(Protocol):
@@ -278,7 +278,7 @@ class LiveFeed:
         root = self._current
         if root is None:
             return
-        steps = [e.step for e in named if isinstance(e, (TransitionFired, ActionEvent)) and e.plan == root.path]
+        steps = [e.step for e in named if type(e) is TransitionFired and e.plan == root.path]
         if not steps:
             return
         if lost and steps[0] > self._seen + 1:
@@ -302,11 +302,6 @@ class LiveFeed:
             for call, action, place, sub in ex.calls_of(event.transition):  # the action events it made
                 self._apply_action(ex, call, action, place, sub, event.step, now)
             return
-        if kind is ActionEvent:
-            assert isinstance(event, ActionEvent)
-            self._apply_action(self._executors.get(event.plan), event.kind, event.action, event.place, event.subplan,
-                               event.step, now, event.plan)
-            return
         if isinstance(event, RunEvent):
             if kind is RunStarted:
                 assert isinstance(event, RunStarted)
@@ -319,16 +314,16 @@ class LiveFeed:
             if kind in (RunStarted, RunEnded, ActionEngagement, ActionError):
                 state.apply(to_dict(event))
 
-    def _apply_action(self, ex: Executor | None, kind: EventKind, action: str, place: int, subplan: bool, step: int,
-                      now: float | None, plan: str | None = None) -> None:
+    def _apply_action(
+        self, ex: Executor, kind: EventKind, action: str, place: int, subplan: bool, step: int, now: float | None
+    ) -> None:
+        """Name one action event a transition of ``ex`` made (one of its calls)."""
         found = _KINDS.get(kind)
         if found is None:
             return
         name, status = found
-        places = ex.plan.places if ex is not None else ()
-        pid = places[place].id if 0 <= place < len(places) else str(place)
-        self.state.apply({"event": name, "t": self.time_of(step, now), "step": step, "plan": ex.path if ex is not None else plan,
-                          "action": action, "place": pid, "status": status, "subplan": subplan})
+        self.state.apply({"event": name, "t": self.time_of(step, now), "step": step, "plan": ex.path, "action": action,
+                          "place": ex.plan.places[place].id, "status": status, "subplan": subplan})
 
     # -- the executor's snapshot ----------------------------------------------------------------
 
