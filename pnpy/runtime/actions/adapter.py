@@ -52,7 +52,6 @@ STOPPED = "stopped"
 """The reason given to ``on_stop(ENDED, reason)`` when the run stopped with the action paused."""
 
 _LOGGERS: dict[str, logging.Logger] = {}
-_LEGACY_ON_STOP: dict[type[Action], bool] = {}
 
 
 def _logger(name: str) -> logging.Logger:
@@ -64,17 +63,15 @@ def _logger(name: str) -> logging.Logger:
 
 def legacy_on_stop(cls: type[Action]) -> bool:
     """Whether ``cls.on_stop`` is the one-argument form ``on_stop(reason)`` of earlier releases
-    (called with one string: ``finished``, ``ended``, ``stopped`` or the failure reason)."""
-    found = _LEGACY_ON_STOP.get(cls)
-    if found is None:
-        try:
-            params = list(inspect.signature(cls.on_stop).parameters.values())[1:]  # after self
-        except (TypeError, ValueError):
-            params = []
-        positional = [p for p in params if p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD)]
-        varargs = any(p.kind is p.VAR_POSITIONAL for p in params)
-        found = _LEGACY_ON_STOP[cls] = len(positional) == 1 and not varargs
-    return found
+    (called with one string: ``finished``, ``ended``, ``stopped`` or the failure reason); read once
+    per class, by `_hooks_of`."""
+    try:
+        params = list(inspect.signature(cls.on_stop).parameters.values())[1:]  # after self
+    except (TypeError, ValueError):
+        params = []
+    positional = [p for p in params if p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD)]
+    varargs = any(p.kind is p.VAR_POSITIONAL for p in params)
+    return len(positional) == 1 and not varargs
 
 
 @dataclass(frozen=True)
@@ -96,6 +93,14 @@ def _hooks_of(cls: type[Action]) -> _Hooks:
         stop = None if cls.on_stop is Action.on_stop else ("legacy" if legacy_on_stop(cls) else "status")
         found = _HOOKS[cls] = _Hooks(cls.on_start is not Action.on_start, stop)
     return found
+
+
+def _context_for(spec: ActionSpec, clock: Clock, kb: Any = None) -> ActionContext:
+    """The context of the actions of ``spec``'s place (the factory makes it once per place)."""
+    return ActionContext(
+        name=spec.name, place=spec.place, plan=spec.plan, action=spec.action, robot=spec.robot, args=spec.args,
+        clock=clock, kb=kb, log=_logger(f"pnpy.actions.{spec.action or spec.name}"),
+    )
 
 
 def _context_like(proto: ActionContext) -> ActionContext:
@@ -137,9 +142,6 @@ class BoundAction(ExecutableBase):
         self.name = spec.name
         self.clock = clock
         self.kb = kb
-        self._context = context
-        """The context every start of this place gets a copy of (the factory makes it once per
-        place; None: made from the spec at start)."""
         self.life = Lifecycle()
         self.action: Action | None = None
         self.started_at: float | None = None
@@ -149,7 +151,11 @@ class BoundAction(ExecutableBase):
         self._segment: float | None = None
         self._run_time = 0.0
         self._stopped = False
-        self.log = context.log if context is not None else _logger(f"pnpy.actions.{spec.action or spec.name}")
+        if context is None:
+            context = _context_for(spec, clock, kb)
+        self._context = context
+        """The context each start of this instance gets a copy of."""
+        self.log = context.log
 
     # -- the Executable protocol --------------------------------------------------------------
 
@@ -157,7 +163,7 @@ class BoundAction(ExecutableBase):
         """``X.start``: make the action object and run its ``on_start``."""
         if self.life.state != IDLE:
             return
-        ctx = _context_like(self._context) if self._context is not None else self._new_context()
+        ctx = _context_like(self._context)
         now = self.clock.now()
         self.started_at = now
         self._segment = now
@@ -170,14 +176,6 @@ class BoundAction(ExecutableBase):
         action.started_at = now
         if _hooks_of(type(action)).on_start:
             self._hook(action.on_start, "on_start")
-
-    def _new_context(self) -> ActionContext:
-        """The context of this place's actions, made from its spec (the factory keeps one per place)."""
-        spec = self.spec
-        return ActionContext(
-            name=spec.name, place=spec.place, plan=spec.plan, action=spec.action, robot=spec.robot, args=spec.args,
-            clock=self.clock, kb=self.kb, log=self.log,
-        )
 
     def step(self) -> None:
         """One plan step: apply reported outcomes, enforce the timeout, then ``on_step``."""
@@ -399,7 +397,7 @@ class ActionFactory(ExecutableFactoryBase):
             raise LookupError(f"action {name!r} (place {place}) was not bound")
         context = self._contexts.get(id(spec))  # the specs live as long as the factory
         if context is None:
-            context = self._contexts[id(spec)] = BoundAction(spec, self.clock, self.kb)._new_context()
+            context = self._contexts[id(spec)] = _context_for(spec, self.clock, self.kb)
         bound = BoundAction(spec, self.clock, self.kb, context)
         if self.on_create is not None:
             self.on_create(bound)
