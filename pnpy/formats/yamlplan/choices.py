@@ -1,11 +1,14 @@
 """Choice points: named places where the plan leaves the next move to the choice policy.
 
 A `choice:` step's entry is the *choice place*; each option gets one *option transition*
-from it with no guard, so the options conflict on that place and the executor asks its
+from it (with no guard unless the option has `when:`), so the options conflict on that place and the executor asks its
 choice policy (docs/semantics.md §2.1). When an option starts with a transition of its own (an
 action's start, a fork), that transition *is* the option transition: choosing an option and
 starting its first action happen in one step, as in the paper's Table I.
 
+- `when: GUARD`: the option transition gets the guard, so the option is a candidate only
+  while it holds (the policy, static or learned, chooses among the options offered now; when
+  none is, the choice waits, as any guarded transition does).
 - `once: true`: the option transition also consumes `<option>_available` (marked 1) and
   marks `<option>_done` (the "visited" state feature). Both places are per option *name*,
   plan-wide, so an option offered by several choice points is used up at all of them.
@@ -58,6 +61,8 @@ class Option:
     """None: the option runs the action of the same name."""
     once: bool
     node: yaml.Node
+    when: Guard | None = None
+    """`when:`: the option is offered only while this guard holds (None: always)."""
 
 
 @dataclass
@@ -103,6 +108,8 @@ def choice_step(c: Compiler, m: Map, entry: int) -> int | None:
         else:
             end = c.steps(option.steps, start, f"option {option.name!r}")
         t = _option_transition(c, entry, start, option.name, loc(option.node))
+        if option.when is not None:
+            c.net.transitions[t].guard = option.when
         record.options[option.name] = t
         record.actions[option.name] = _started(c, t)
         if option.once:
@@ -147,11 +154,13 @@ def _options(c: Compiler, node: yaml.Node) -> dict[str, Option]:
             entry.check_keys(OPTION_KEYS, "an option")
             name_node = entry.require("option", "an option")
             once = entry.get("once")
+            when = entry.get("when")
             option = Option(
                 text(name_node, "an option name"),
                 entry.get("do"),
                 boolean(once, "`once:`") if once is not None else False,
                 item,
+                c.guard(when) if when is not None else None,
             )
         if not is_name(option.name) or option.name in CALL_WORDS:
             raise fail(

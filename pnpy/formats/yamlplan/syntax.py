@@ -51,7 +51,7 @@ STEP_KEYS: dict[str, tuple[str, ...]] = {
 """Each construct's head key (the dict key, in the order a step's head is looked for) and
 the keys a step with that head may have."""
 
-OPTION_KEYS = ("option", "do", "once")
+OPTION_KEYS = ("option", "do", "once", "when")
 CASE_KEYS = ("if", "then")
 ELSE_KEYS = ("else",)
 FOR_EACH_KEYS = ("for_each", "as")

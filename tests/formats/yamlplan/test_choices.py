@@ -257,3 +257,83 @@ def test_goto_may_name_a_choice_point() -> None:
     end_of_a = [tr for tr in plan.transitions if tr.name == "a.end"][0]
     assert [plan.places[p].name for p, _ in plan.net.outputs(end_of_a.index)] == ["start_here"]
     assert plan.choice_points[0].meta.place == "start_here"
+
+
+WHEN = """
+conditions: [visitorAsked]
+steps:
+  - describe
+  - choice: more
+    default:
+      if: visitorAsked
+      then: describeMore
+      else: moveOn
+    options:
+      - option: describeMore
+        when: visitorAsked
+      - option: moveOn
+        do: [nextExhibit]
+      - option: stop
+        do: [{fail: stopped}]
+"""
+
+
+def test_an_option_with_when_is_guarded_and_the_others_are_not() -> None:
+    plan = plan_of(WHEN)
+    [cp] = plan.choice_points
+    guards = {name: plan.transitions[t].guard_text for name, (t,) in cp.options.items()}
+    assert guards == {"describeMore": "visitorAsked", "moveOn": None, "stop": None}
+
+
+def test_a_policy_is_offered_an_option_with_when_only_while_its_guard_holds() -> None:
+    plan = plan_of(WHEN)
+    [cp] = plan.choice_points
+    more = cp.options["describeMore"][0]
+    for asked, offered in ((False, False), (True, True)):
+        seen: list[tuple[int, ...]] = []
+
+        class Record:
+            name = "test"
+
+            def choose(self, choice: Choice) -> int:
+                seen.append(choice.candidates)
+                return choice.candidates[0]
+
+        windows = {"visitorAsked": [(1, 100)]} if asked else {}
+        ex = Executor(plan, scripted_factory({}), WindowConditions(windows), policy=Record())
+        ex.run(20)
+        assert seen and (more in seen[0]) is offered
+
+
+def test_the_static_default_skips_an_option_whose_when_does_not_hold() -> None:
+    plan = plan_of(
+        """
+        conditions: [visitorAsked]
+        steps:
+          - choice: more
+            default: describeMore
+            options:
+              - option: describeMore
+                when: visitorAsked
+              - moveOn
+        """
+    )
+    assert run(plan)[0]["1"] == [["start", "moveOn"]]
+    assert run(plan, conditions={"visitorAsked": [(1, 5)]})[0]["1"] == [["start", "describeMore"]]
+
+
+def test_when_names_only_declared_conditions() -> None:
+    from tests.helpers.yamlplan import error_of
+
+    message = error_of(
+        """
+        conditions: [visitorAsked]
+        steps:
+          - choice: more
+            options:
+              - option: describeMore
+                when: visitorAskd
+              - moveOn
+        """
+    )
+    assert "visitorAskd" in message and "plan.yaml:7:" in message
