@@ -3,10 +3,15 @@
 Per seed, one static phase (2,300 tours by default) is simulated once and shared by every
 configuration; each configuration then learns on the same stream of visitors (1,250 tours) and
 its greedy policy is evaluated on a fixed set of fresh visitors, on which the static tour is
-also run (1,000 tours), so the evaluation is a paired comparison. Printed per configuration:
-the learning phase against the static phase and the evaluation against static on the same
-visitors, exhibits described and completion (ended after every exhibit), mean ± spread over
-seeds.
+also run (1,000 tours), so the evaluation is a paired comparison. The static tour also runs on
+the learning phase's visitors: a visitor model draws each visitor from the stream with a fixed
+number of draws (then gives it a generator of its own), so tour i meets the same visitor
+whatever the robot did before, and the learning phase can be compared with static on the same
+people as well as with the static phase (other people: a single seed's figure then moves by
+about 3 points from the visitors drawn alone). Printed per configuration: the learning phase
+against the static phase and against static on the same visitors ("paired"), and the
+evaluation against static on the same visitors, exhibits described and completion (ended after
+every exhibit), mean ± spread over seeds.
 
     python benchmarks/compare_learners.py --configs '{}' '{"optimism": "path", "greedy_pessimism": 0}'
     python benchmarks/compare_learners.py --model tests/fixtures/visitors/groups.py:GroupVisitorModel --seeds 0 1 2
@@ -61,7 +66,8 @@ def _phase(store, name: str) -> tuple[float, float]:
 
 
 def baseline(args: argparse.Namespace, seed: int, folder: Path) -> dict:
-    """The static phase (kept as a store to copy) and static on the evaluation visitors."""
+    """The static phase (kept as a store to copy), and static on the learning phase's visitors and
+    on the evaluation visitors (the paired baselines)."""
     from pnpy.learning.store import EpisodeStore
     from pnpy.museum.exhibits import load_exhibits
     from pnpy.museum.visitor import visitor_model_for_map
@@ -77,7 +83,12 @@ def baseline(args: argparse.Namespace, seed: int, folder: Path) -> dict:
         session.learn = False
         _tours(session, exhibits, model, store, args.evaluation, "evaluation", seed + 99)
         static_eval = _phase(store, "evaluation")
-    return {"static": static, "static_eval": static_eval}
+    with EpisodeStore(folder / f"static-learning-{seed}.db", power_safe=False) as store:
+        session = _session(args, {}, store, seed)
+        session.learn = False
+        _tours(session, exhibits, model, store, args.learning, "learning", seed + 1)
+        static_learning = _phase(store, "learning")
+    return {"static": static, "static_eval": static_eval, "static_learning": static_learning}
 
 
 def learner(args: argparse.Namespace, config: dict, seed: int, folder: Path, base: dict) -> dict:
@@ -99,9 +110,10 @@ def learner(args: argparse.Namespace, config: dict, seed: int, folder: Path, bas
             session.learn, session.policy_name = False, "greedy"
             _tours(session, exhibits, model, store, args.evaluation, "evaluation", seed + 99)
             learning, evaluation = _phase(store, "learning"), _phase(store, "evaluation")
-    (sx, sc), (ex, ec) = base["static"], base["static_eval"]
+    (sx, sc), (ex, ec), (lx, lc) = base["static"], base["static_eval"], base["static_learning"]
     return {
         "learning_exhibits": _pct(learning[0], sx), "learning_completion": _pct(learning[1], sc),
+        "paired_learning_exhibits": _pct(learning[0], lx), "paired_learning_completion": _pct(learning[1], lc),
         "evaluation_exhibits": _pct(evaluation[0], ex), "evaluation_completion": _pct(evaluation[1], ec),
     }
 
@@ -155,10 +167,12 @@ def main() -> int:
     rows: dict[str, list[dict]] = {}
     for (_, c, s, _, _), r in zip(jobs, results):
         rows.setdefault(json.dumps(c, sort_keys=True), []).append({"seed": s, **r})
-    keys = ("learning_exhibits", "learning_completion", "evaluation_exhibits", "evaluation_completion")
+    keys = ("learning_exhibits", "learning_completion", "paired_learning_exhibits", "paired_learning_completion",
+            "evaluation_exhibits", "evaluation_completion")
     print(f"model {args.model}, seeds {' '.join(map(str, args.seeds))}; change against static")
-    print("| configuration | learning: exhibits | learning: completed | evaluation: exhibits | evaluation: completed |")
-    print("|---|---|---|---|---|")
+    print("| configuration | learning: exhibits | learning: completed | learning, paired: exhibits "
+          "| learning, paired: completed | evaluation: exhibits | evaluation: completed |")
+    print("|---|---|---|---|---|---|---|")
     for config, rs in rows.items():
         print(f"| `{config}` | " + " | ".join(_spread([r[k] for r in rs]) for k in keys) + " |")
     if args.json:
