@@ -289,20 +289,23 @@ def test_a_policy_is_offered_an_option_with_when_only_while_its_guard_holds() ->
     plan = plan_of(WHEN)
     [cp] = plan.choice_points
     more = cp.options["describeMore"][0]
+
+    class Record:
+        name = "test"
+
+        def __init__(self) -> None:
+            self.seen: list[tuple[int, ...]] = []
+
+        def choose(self, choice: Choice) -> int:
+            self.seen.append(choice.candidates)
+            return choice.candidates[0]
+
     for asked, offered in ((False, False), (True, True)):
-        seen: list[tuple[int, ...]] = []
-
-        class Record:
-            name = "test"
-
-            def choose(self, choice: Choice) -> int:
-                seen.append(choice.candidates)
-                return choice.candidates[0]
-
+        policy = Record()
         windows = {"visitorAsked": [(1, 100)]} if asked else {}
-        ex = Executor(plan, scripted_factory({}), WindowConditions(windows), policy=Record())
+        ex = Executor(plan, scripted_factory({}), WindowConditions(windows), policy=policy)
         ex.run(20)
-        assert seen and (more in seen[0]) is offered
+        assert policy.seen and (more in policy.seen[0]) is offered
 
 
 def test_the_static_default_skips_an_option_whose_when_does_not_hold() -> None:
