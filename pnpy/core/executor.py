@@ -22,12 +22,14 @@ from __future__ import annotations
 import logging
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
+from functools import partial
 from operator import methodcaller
 from typing import Any, NamedTuple, Protocol
 
 from pnpy.core.choice_defaults import PlanDefaults
 from pnpy.core.executable import Executable, ExecutableBase, ExecutableFactory, subplan_factory
 from pnpy.core.frozen import quick_init
+from pnpy.core.guards import Atom, Const
 from pnpy.core.plan import Plan, PlanTransition
 from pnpy.core.states import ActionState, EventKind, Outcome, PlanStatus
 from pnpy.petri.net import TokenGame
@@ -72,6 +74,18 @@ class ConditionsBase:
 
     def begin_step(self, step: int) -> None:
         pass
+
+
+_UNASKED: Any = object()
+"""Not in the step's cache of condition values yet."""
+
+
+def _always() -> bool:
+    return True
+
+
+def _never() -> bool:
+    return False
 
 
 def _no_begin_step(step: int) -> None:
@@ -248,19 +262,16 @@ class Executor:
         self.running: dict[int, Executable] = {}
         self.suspended: dict[int, Executable] = {}
         self._cache: dict[str, bool | None] = {}
-        self._guards = [t.guard.compile() for t in plan.transitions]
-        self._lookups = [self._make_lookup(t) for t in plan.transitions]
-        self._inputs = [frozenset(p for p, _ in plan.net.inputs(t.index)) for t in plan.transitions]
+        self._checks = [self._make_check(t) for t in plan.transitions]
+        """Per transition: whether its guard holds now (no argument)."""
+        tables = plan.derived("executor", _Tables.of)
+        self._inputs = tables.inputs
         self.unhandled_failure = unhandled_failure or plan.meta.unhandled_failure or "fail"
         if self.unhandled_failure not in UNHANDLED_FAILURE_MODES:
             raise ValueError(f"unhandled_failure must be one of {UNHANDLED_FAILURE_MODES}, got {self.unhandled_failure!r}")
-        self._fail_handled = failure_handled_places(plan)
-        self._stop_calls = [_stopped_places(t) for t in plan.transitions]
-        subplans = plan.subplans
-        self._calls: list[tuple[tuple[EventKind, str, int, bool], ...]] = [
-            tuple((EventKind(c.kind), c.action, p, c.action in subplans) for c in t.calls for p in c.places)
-            for t in plan.transitions
-        ]
+        self._fail_handled = tables.fail_handled
+        self._stop_calls = tables.stop_calls
+        self._calls = tables.calls
         """Per transition: its calls, one per place, in order: (kind, action, place, sub-plan?)."""
         self.failure: tuple[str, str | None] | None = None
         """(action, reason) when the plan ended because of an unhandled action failure."""
@@ -324,7 +335,10 @@ class Executor:
             return self.status
         self.step_count += 1
         k = self.step_count
-        readers = self._routed().step
+        routes = self._routes  # _routed(), inlined: once per step
+        if routes.size != len(self.observers) or routes.version != self._route_version:
+            routes = self._routed()
+        readers = routes.step
         if readers:
             started = StepStarted(k, self.path)
             for read in readers:
@@ -378,8 +392,8 @@ class Executor:
                     self._action_raised(place, ex, exc)
 
     def _fireable(self) -> list[int]:
-        guards, lookups = self._guards, self._lookups
-        return [t for t in self.game.enabled() if guards[t](lookups[t])]
+        checks = self._checks
+        return [t for t in self.game.enabled() if checks[t]()]
 
     def _fire(self, candidates: list[int]) -> None:
         chosen: dict[int, str] = {}
@@ -525,7 +539,7 @@ class Executor:
                 self._call(old, INTERRUPT)
             if self.suspended:
                 self.suspended.pop(place, None)
-            ex = self._create(action, place)
+            ex = self._create(action, place, sub)
             if ex is None:
                 return
             running[place] = ex
@@ -543,20 +557,25 @@ class Executor:
             ex = running.pop(place, None)
             if ex is None:
                 return
-            if kind is INTERRUPT:
-                self.suspended[place] = ex
-            self._call(ex, kind, place)
+            if kind is END:  # _call, inlined for the usual call: one per action that ends
+                try:
+                    ex.end()
+                except Exception as exc:
+                    self._raised(ex, END, place, exc)
+            else:
+                if kind is INTERRUPT:
+                    self.suspended[place] = ex
+                self._call(ex, kind, place)
         readers = self._routes.action  # routed at the start of the step
         if readers:
             event = ActionEvent(self.step_count, kind, action, place, self.path, sub)
             for read in readers:
                 read(event)
 
-    def _create(self, action: str, place: int) -> Executable | None:
-        sub = self.plan.subplans.get(action)
+    def _create(self, action: str, place: int, is_subplan: bool) -> Executable | None:
         try:
-            if sub is not None:
-                return SubPlanExecutable(self, action, sub)
+            if is_subplan:
+                return SubPlanExecutable(self, action, self.plan.subplans[action])
             return self.factory(action, place)
         except Exception as exc:
             # Keep the token meaningful: a failed placeholder lets `X.fail` transitions fire.
@@ -591,6 +610,35 @@ class Executor:
         self._emit(ActionEvent(self.step_count, ERROR, name, place, self.path, reason=repr(exc)))
 
     # -- conditions -----------------------------------------------------------------------
+
+    def _make_check(self, tr: PlanTransition) -> Callable[[], bool]:
+        """Whether ``tr``'s guard holds now. The guard of an action's end, one ``X.finished``
+        atom of one action place, is read straight from the executable on that place (what
+        `_make_lookup`'s answer would be, without the guard and lookup layers)."""
+        guard = tr.guard
+        if isinstance(guard, Atom):
+            spec = tr.internal.get(guard.name)
+            if spec is not None and spec[0] == "finished" and len(spec[1]) == 1:
+                running, place = self.running, spec[1][0]
+
+                def finished() -> bool:
+                    ex = running.get(place)
+                    return ex is not None and (True if ex.finished else False)
+
+                return finished
+        if isinstance(guard, Const):  # most transitions: no guard
+            return _always if guard.value else _never
+        if isinstance(guard, Atom) and guard.name not in tr.internal:  # one condition of the world
+            atom, cache, executor = guard.name, self._cache, self
+
+            def condition() -> bool:
+                value = cache.get(atom, _UNASKED)
+                if value is _UNASKED:
+                    value = cache[atom] = executor._conditions.value(atom)
+                return True if value else False
+
+            return condition
+        return partial(guard.compile(), self._make_lookup(tr))
 
     def _make_lookup(self, tr: PlanTransition) -> Callable[[str], bool | None]:
         internal = tr.internal
@@ -639,6 +687,29 @@ class Executor:
         if readers:
             sub = action in self.plan.subplans
             self._deliver(readers, ActionEvent(self.step_count, kind, action, place, self.path, subplan=sub))
+
+
+class _Tables(NamedTuple):
+    """What every executor of a plan reads from it, computed once per plan (`Plan.derived`)."""
+
+    inputs: list[frozenset[int]]
+    """Per transition: its input places (conflicts are transitions sharing one)."""
+    fail_handled: frozenset[int]
+    stop_calls: list[tuple[frozenset[int], frozenset[int]]]
+    calls: list[tuple[tuple[EventKind, str, int, bool], ...]]
+
+    @classmethod
+    def of(cls, plan: Plan) -> _Tables:
+        subplans = plan.subplans
+        return cls(
+            [frozenset(p for p, _ in plan.net.inputs(t.index)) for t in plan.transitions],
+            failure_handled_places(plan),
+            [_stopped_places(t) for t in plan.transitions],
+            [
+                tuple((EventKind(c.kind), c.action, p, c.action in subplans) for c in t.calls for p in c.places)
+                for t in plan.transitions
+            ],
+        )
 
 
 def failure_handled_places(plan: Plan) -> frozenset[int]:

@@ -8,8 +8,9 @@ default guards, guard parsing) so the executor and the analyses never look at la
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, TypeVar
 
 from pnpy.core.diagnostics import Diagnostic, Location, PlanError
 from pnpy.core.guards import Guard, GuardSyntaxError, internal_condition, parse_guard
@@ -24,6 +25,9 @@ from pnpy.core.labels import (
 )
 from pnpy.core.plan_meta import ChoiceMeta, PlanMeta
 from pnpy.petri.net import NetError, PetriNet
+
+T = TypeVar("T")
+_MISSING = object()
 
 
 @dataclass(frozen=True)
@@ -109,6 +113,16 @@ class Plan:
         self.action_places: dict[int, str] = {p.index: p.action for p in self.places if p.action}
         self.goal_places: list[tuple[int, int]] = [(p.index, p.label.goal) for p in self.places if p.label.goal]
         self.fail_places: list[tuple[int, int]] = [(p.index, p.label.fail) for p in self.places if p.label.fail]
+        self._derived: dict[str, Any] = {}
+
+    def derived(self, key: str, make: Callable[[Plan], T]) -> T:
+        """``make(self)``, computed once per plan and kept under ``key``: the facts every run
+        of the plan reads (the executor's tables, whether a guard reads the clock), not
+        recomputed for each of a study's thousands of runs. A loaded plan does not change."""
+        found = self._derived.get(key, _MISSING)
+        if found is _MISSING:
+            found = self._derived[key] = make(self)
+        return found  # type: ignore[no-any-return]
 
     @property
     def actions(self) -> list[str]:

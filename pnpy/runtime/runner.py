@@ -205,7 +205,12 @@ class Runner:
 
 
 def reads_time(plan: Plan) -> bool:
-    """Whether a guard of ``plan`` (or of its sub-plans) reads a built-in time atom (``X.elapsed>3``)."""
+    """Whether a guard of ``plan`` (or of its sub-plans) reads a built-in time atom (``X.elapsed>3``);
+    read once per plan."""
+    return plan.derived("reads_time", _reads_time)
+
+
+def _reads_time(plan: Plan) -> bool:
     plans, seen = [plan], set()
     while plans:
         p = plans.pop()

@@ -290,3 +290,69 @@ def test_observers_added_or_changing_their_wants_mid_run_are_routed_again() -> N
     ex.reroute()
     ex.step()
     assert [(type(e), e.step) for e in quiet.events] == [(StepStarted, 4)]
+
+
+class _FinishesAs:
+    """A plain executable (no `ExecutableBase`) that reports ``finished`` with a value of its own
+    after its first step: a truthy non-bool, or a falsy one."""
+
+    def __init__(self, name: str, value: object) -> None:
+        self.name = name
+        self.value = value
+        self.finished: object = False
+        self.failed = False
+
+    def start(self) -> None: ...
+
+    def step(self) -> None:
+        self.finished = self.value
+
+    def end(self) -> None: ...
+
+    def resume(self) -> None: ...
+
+    def fail(self) -> None: ...
+
+    def interrupt(self) -> None: ...
+
+
+def _one_action_plan() -> object:
+    from pnpy.core.diagnostics import Location
+    from pnpy.core.plan import PlanBuilder
+
+    loc = Location("t.pnml")
+    b = PlanBuilder("one", "t.pnml")
+    b.add_place("p0", "init", 1, loc)
+    b.add_place("a", "arm.exec", 0, loc)
+    b.add_place("g", "goal", 0, loc)
+    b.add_transition("t0", "arm.start", loc)
+    b.add_transition("t1", "arm.end", loc)  # default guard: the one atom arm.finished
+    for s_, d in (("p0", "t0"), ("t0", "a"), ("a", "t1"), ("t1", "g")):
+        b.add_arc(s_, d, 1, loc)
+    return b.build()
+
+
+@pytest.mark.parametrize(("value", "ends"), [(True, True), (1, True), ("yes", True), (0, False), (None, False)])
+def test_an_action_end_reads_finished_by_its_truth(value: object, ends: bool) -> None:
+    """The end transition's guard, one `X.finished` atom, is read straight from the executable
+    on its place: by truth value, as the guard language reads any atom."""
+    plan = _one_action_plan()
+    ex = Executor(plan, lambda name, place: _FinishesAs(name, value))  # type: ignore[arg-type]
+    status = ex.run(6)
+    assert status == ("goal" if ends else "running")
+    assert ex.step_count == (2 if ends else 6)
+
+
+def test_a_plan_derives_each_fact_once() -> None:
+    plan = _one_action_plan()
+    made: list[object] = []
+
+    def count(p: object) -> int:
+        made.append(p)
+        return len(made)
+
+    assert plan.derived("n", count) == 1 and plan.derived("n", count) == 1  # type: ignore[attr-defined]
+    assert made == [plan]
+    ex1, ex2 = (Executor(plan, lambda name, place: _FinishesAs(name, True)) for _ in range(2))  # type: ignore[arg-type]
+    assert ex1._calls is ex2._calls  # the executor's tables: made once per plan
+    assert ex1.run(5) == ex2.run(5) == "goal"

@@ -672,3 +672,16 @@ def test_short_circuit_equals_full_evaluation(guard: Guard) -> None:
         full = kleene(guard, env)
         assert guard.evaluate3(env.__getitem__) is full
         assert guard.evaluate(env.__getitem__) is (full is True)
+
+
+@pytest.mark.parametrize("value", [True, False, None, 1, 0, "x", ""])
+def test_a_compiled_atom_or_constant_holds_exactly_when_its_three_valued_form_is_true(value: object) -> None:
+    """`Atom.compile` and `Const.compile` skip the three-valued layer; they must agree with it."""
+    from pnpy.core.guards import FALSE, TRUE, Atom
+
+    def look(name: str) -> object:
+        return value
+
+    atom = Atom("a")
+    assert atom.compile()(look) is (atom.evaluate3(look) is True)  # type: ignore[arg-type]
+    assert TRUE.compile()(look) is True and FALSE.compile()(look) is False  # type: ignore[arg-type]

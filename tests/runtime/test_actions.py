@@ -302,6 +302,23 @@ def test_each_start_of_a_place_gets_a_context_of_its_own():
     assert not hasattr(b, "note")
 
 
+def test_a_factory_for_another_run_keeps_the_specs_with_its_own_clock_and_knowledge():
+    """`ActionFactory.for_run`: a plan bound once serves many runs (the museum simulator's
+    tours), each instance reading its own run's clock and knowledge base."""
+    factory = bind(plan("fork_same"), Bindings.of({"goto_*": Counting}), VirtualClock())
+    clock, kb = VirtualClock(start=100.0), object()
+    again = factory.for_run(clock, kb)
+    assert again is not factory and again.specs == factory.specs
+    name, place = next((n, i) for (n, i) in factory.specs if n.startswith("goto_"))
+    inst = again(name, place)
+    inst.start()
+    assert inst.action is not None
+    assert inst.action.ctx.clock is clock and inst.action.ctx.kb is kb and inst.started_at == 100.0
+    Counting.made.clear()
+    result = run_plan(plan("fork_same"), factory.for_run(VirtualClock()), VirtualClock(), max_seconds=60)
+    assert result.outcome == "goal" and len(Counting.made) == 2
+
+
 def test_sub_plan_actions_are_bound_and_run():
     Counting.made.clear()
     sink = Events()

@@ -84,6 +84,7 @@ class _Hooks:
 
 
 _HOOKS: dict[type[Action], _Hooks] = {}
+_NO_HOOKS = _Hooks(False, None)
 
 
 def _hooks_of(cls: type[Action]) -> _Hooks:
@@ -101,14 +102,6 @@ def _context_for(spec: ActionSpec, clock: Clock, kb: Any = None) -> ActionContex
         name=spec.name, place=spec.place, plan=spec.plan, action=spec.action, robot=spec.robot, args=spec.args,
         clock=clock, kb=kb, log=_logger(f"pnpy.actions.{spec.action or spec.name}"),
     )
-
-
-def _context_like(proto: ActionContext) -> ActionContext:
-    """A new `ActionContext` with the fields of ``proto`` (each instance gets its own; the
-    dataclass's ``__init__`` with its defaults costs four times this)."""
-    ctx: ActionContext = object.__new__(ActionContext)
-    ctx.__dict__.update(proto.__dict__)
-    return ctx
 
 
 def legacy_stop_reason(status: str, reason: str | None) -> str:
@@ -151,6 +144,8 @@ class BoundAction(ExecutableBase):
         self._segment: float | None = None
         self._run_time = 0.0
         self._stopped = False
+        self._hooks = _NO_HOOKS
+        """The hooks of the action's class worth calling (set at start, from `_hooks_of`)."""
         if context is None:
             context = _context_for(spec, clock, kb)
         self._context = context
@@ -161,20 +156,25 @@ class BoundAction(ExecutableBase):
 
     def start(self) -> None:
         """``X.start``: make the action object and run its ``on_start``."""
-        if self.life.state != IDLE:
+        life = self.life
+        if life.state is not IDLE:
             return
-        ctx = _context_like(self._context)
+        # A copy of the place's context, each start its own (the dataclass's __init__ with its
+        # defaults costs four times this).
+        ctx: ActionContext = object.__new__(ActionContext)
+        ctx.__dict__.update(self._context.__dict__)
         now = self.clock.now()
         self.started_at = now
         self._segment = now
-        self.life.trigger("start")
+        life.state = RUNNING  # MOVES[(IDLE, "start")], set directly: once per start of every action
         try:
             action = self.action = self.spec.cls(ctx)
         except Exception as exc:
             self._fail_from(exc, "creating")
             return
         action.started_at = now
-        if _hooks_of(type(action)).on_start:
+        hooks = self._hooks = _hooks_of(type(action))
+        if hooks.on_start:
             self._hook(action.on_start, "on_start")
 
     def step(self) -> None:
@@ -187,7 +187,8 @@ class BoundAction(ExecutableBase):
         if action._outcome is not None and self._apply_outcome():
             return
         timeout = self.spec.timeout
-        if timeout is not None and self.run_time() >= timeout:
+        # run_time(), inlined (running, so _segment is set): once per step of every running action
+        if timeout is not None and self._run_time + (self.clock.now() - self._segment) >= timeout:  # type: ignore[operator]
             self.log.warning("%s timed out after %.3g s: interrupting it", self.name, self.run_time())
             self._fail("timeout")
             return
@@ -204,7 +205,10 @@ class BoundAction(ExecutableBase):
 
     def end(self) -> None:
         """``X.end``: a finished action is done; a running or paused one is cut short."""
-        if self.life.state in (RUNNING, INTERRUPTED):
+        state = self.life.state
+        if state is FINISHED:
+            return  # MOVES[(FINISHED, "end")]: nothing changes (the usual end of an action)
+        if state is RUNNING or state is INTERRUPTED:
             self._pause_clock()
             self.life.trigger("end")
             self._stop(ENDED, None)
@@ -313,11 +317,15 @@ class BoundAction(ExecutableBase):
         outcome = self.action.take_outcome()
         if outcome is None:
             return False
-        self._pause_clock()
-        if outcome.finished:
-            self.life.trigger("succeed")
-            self._stop(FINISHED, None)
+        if outcome.finished:  # the usual end of an action: _pause_clock and _stop share one reading
+            now = self.clock.now()
+            if self._segment is not None:
+                self._run_time += now - self._segment
+                self._segment = None
+            self.life.state = FINISHED  # MOVES[(RUNNING, "succeed")]: only a running action gets here
+            self._stop(FINISHED, None, now)
         else:
+            self._pause_clock()
             if outcome.error is not None:
                 self.log.error("%s failed with an exception", self.name, exc_info=outcome.error)
             self._fail(outcome.reason or "failed", outcome.error)
@@ -343,16 +351,17 @@ class BoundAction(ExecutableBase):
             self._pause_clock()
             self._stop(FAILED, reason)
 
-    def _stop(self, status: ActionState, reason: str | None) -> None:
-        """The action left ``running`` for good: record when, and let it clean up (once)."""
+    def _stop(self, status: ActionState, reason: str | None, now: float | None = None) -> None:
+        """The action left ``running`` for good: record when (``now``: the clock, read by the
+        caller), and let it clean up (once)."""
         if self._stopped:
             return
         self._stopped = True
-        self.ended_at = self.clock.now()
+        self.ended_at = self.clock.now() if now is None else now
         action = self.action
         if action is None:
             return
-        form = _hooks_of(type(action)).on_stop
+        form = self._hooks.on_stop
         if form is None:
             return
         try:
@@ -384,6 +393,8 @@ class ActionFactory(ExecutableFactoryBase):
         self.on_create = on_create
         self._contexts: dict[int, ActionContext] = {}
         """Per place: the context each of its instances gets a copy of at start."""
+        self._made: dict[tuple[str, int], tuple[ActionSpec, ActionContext]] = {}
+        """Per (name, place) the executor asked for: its spec and context (one lookup a start)."""
         # Sub-plans share the parent's factory (the executor passes only name and place), so
         # also know their places by (name, place); the root plan's own places come first.
         self._all = dict(self.specs)
@@ -392,16 +403,24 @@ class ActionFactory(ExecutableFactoryBase):
                 self._all.setdefault(key, spec)
 
     def __call__(self, name: str, place: int) -> BoundAction:
-        spec = self._all.get((name, place)) or self._by_name(name)
-        if spec is None:
-            raise LookupError(f"action {name!r} (place {place}) was not bound")
-        context = self._contexts.get(id(spec))  # the specs live as long as the factory
-        if context is None:
-            context = self._contexts[id(spec)] = _context_for(spec, self.clock, self.kb)
-        bound = BoundAction(spec, self.clock, self.kb, context)
+        made = self._made.get((name, place))
+        if made is None:
+            spec = self._all.get((name, place)) or self._by_name(name)
+            if spec is None:
+                raise LookupError(f"action {name!r} (place {place}) was not bound")
+            context = self._contexts.get(id(spec))  # the specs live as long as the factory
+            if context is None:
+                context = self._contexts[id(spec)] = _context_for(spec, self.clock, self.kb)
+            made = self._made[(name, place)] = (spec, context)
+        bound = BoundAction(made[0], self.clock, self.kb, made[1])
         if self.on_create is not None:
             self.on_create(bound)
         return bound
+
+    def for_run(self, clock: Clock, kb: Any = None) -> ActionFactory:
+        """A factory of the same checked specs for another run, with its own clock and
+        knowledge base: a simulator running a plan thousands of times binds it once."""
+        return ActionFactory(self.plan, self.specs, clock, kb, self.subplan_specs)
 
     def for_subplan(self, name: str, plan: Plan) -> ActionFactory:
         """The factory for sub-plan ``name`` (exact per-place specs), if the executor asks."""

@@ -115,8 +115,11 @@ class Action:
         """Clock time of the latest start or resume."""
         self.progress: float | None = None
         self.message: str | None = None
-        self._lock = threading.Lock()
         self._outcome: Outcome | None = None
+
+    _lock: ClassVar[threading.Lock] = threading.Lock()
+    """Guards the outcome and feedback of every action (one lock for all: each hold is a few
+    attribute reads, and an action made per start then costs no lock of its own)."""
 
     # -- hooks: override what you need ------------------------------------------------------
 
