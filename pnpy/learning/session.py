@@ -498,6 +498,9 @@ class _Episode:
 class _SessionTracker:
     """Observer: learnable-action starts and ends of the top-level plan become steps."""
 
+    wants = frozenset({ActionEvent, TransitionFired, PlanEnded})
+    """What it reads (not the executor's `StepStarted`, one a step)."""
+
     def __init__(self, session: LearningSession) -> None:
         self.session = session
 

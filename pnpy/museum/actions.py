@@ -34,9 +34,14 @@ class MuseumAction(Action):
 
     def on_step(self) -> None:
         world = self._world()
-        world.update(self.clock.now())
-        self.feedback(progress=min(1.0, self.elapsed / max(self.happening.duration, 1e-9)))
-        if self.elapsed >= self.happening.duration:
+        now = self.clock.now()
+        world.update(now)
+        elapsed = self.elapsed
+        duration = self.happening.duration
+        # Progress set directly (on the executor's thread, one float: no need of feedback()'s
+        # lock): once per simulated second of every tour.
+        self.progress = min(1.0, elapsed / max(duration, 1e-9))
+        if elapsed >= duration:
             world.finish(self.ctx.name, self.happening)
             self.succeed()
 

@@ -16,11 +16,13 @@ from pathlib import Path
 from typing import Any, Protocol
 
 from pnpy.core.clock import VirtualClock
+from pnpy.core.plan import Plan
 from pnpy.learning.session import LearningSession, MonitorRecords
 from pnpy.museum.actions import TourKnowledge
 from pnpy.museum.exhibits import ExhibitMap
 from pnpy.museum.visitor import VisitorModel
 from pnpy.museum.world import MuseumWorld
+from pnpy.runtime.actions.adapter import ActionFactory, bind
 from pnpy.runtime.actions.bindings import Bindings, load_bindings
 from pnpy.runtime.monitors.engagement import EngagementMonitor
 from pnpy.runtime.monitors.recorder import EpisodeRecorder
@@ -78,8 +80,18 @@ class TourSimulator:
         self.dt = dt
         self.max_seconds = max_seconds
         self.bindings: Bindings = load_bindings(bindings or default_bindings())
+        self._factories: dict[str, tuple[Plan, Bindings, ActionFactory]] = {}
         self.watch: TourWatch | None = None
         """Told of every tour (None: nothing watches, nothing is called)."""
+
+    def _factory(self, plan_name: str) -> ActionFactory:
+        """The plan's actions bound once (checked against the bindings at its first tour; again
+        if the deployment's plan or the bindings were replaced since)."""
+        plan = self.session.deployment.plans[plan_name]
+        found = self._factories.get(plan_name)
+        if found is None or found[0] is not plan or found[1] is not self.bindings:
+            found = self._factories[plan_name] = (plan, self.bindings, bind(plan, self.bindings))
+        return found[2]
 
     def run_tour(self, plan_name: str, t0: float = 0.0, meta: dict[str, Any] | None = None) -> TourResult:
         """Simulate one tour of `plan_name` starting at simulated time `t0`."""
@@ -96,7 +108,7 @@ class TourSimulator:
             observers.append(recorder)
         if self.watch is not None:
             observers.extend(self.watch.tour_sinks(monitor))
-        runner = Runner(plan, self.bindings, clock, observers, conditions=kb, meta=meta)
+        runner = Runner(plan, self._factory(plan_name).for_run(clock), clock, observers, conditions=kb, meta=meta)
         self.session.engagement = MonitorRecords(monitor)
         self.session.begin_episode(runner.executor, t0, clock=clock.now, owner=recorder)
         try:

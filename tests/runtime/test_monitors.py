@@ -272,3 +272,20 @@ def test_jsonl_encoding_matches_the_json_module():
         if isinstance(ev, RunEnded):
             expected["t"] = None  # JSON has no infinity
         assert json.loads(line) == json.loads(json.dumps(expected))
+
+
+def test_step_done_goes_only_to_the_sinks_that_ask_for_it():
+    """`StepDone` (one a step) is delivered to the sinks whose `wants` holds it or who want
+    everything; a sink that declares other events only does not get it."""
+
+    class Steps(Events):
+        wants = frozenset({StepDone, RunEnded})
+
+    class Ends(Events):
+        wants = frozenset({RunEnded})
+
+    steps, ends, everything = Steps(), Ends(), Events()
+    result = tour_runner(steps, ends, everything).run(max_seconds=60)
+    assert steps.of(StepDone) == everything.of(StepDone)  # every step but the last (the run ended in it)
+    assert len(steps.of(StepDone)) == result.steps - 1
+    assert ends.of(StepDone) == [] and len(ends.of(RunEnded)) == 1

@@ -122,6 +122,8 @@ class Monitors:
             wanted |= HUB_EVENTS if wants is None else wants
         self._wanted = frozenset(wanted)
         self._wired = len(self.sinks)
+        self._step_sinks = tuple(s for s in self.sinks if (w := wants_of(s)) is None or StepDone in w)
+        """The sinks `StepDone` goes to: the ones that ask for it (or for everything)."""
         self._want_taken = TransitionTaken in wanted
         if MarkingChanged in wanted and not getattr(self, "_want_marking", True):
             # marking changes were not tracked: start from the markings as they are now
@@ -219,11 +221,21 @@ class Monitors:
         without sinks."""
         if not self._started or not (self._want_marking or self._want_step):
             return
-        if self._touched_any():
+        if self._want_marking and self._touched_any():
             self._flush()
         if self._want_step:
             running = self._root().running
-            self.publish(StepDone(self.clock.now(), self.step, tuple([e.name for e in running.values()]) if running else ()))
+            done = StepDone(self.clock.now(), self.step, tuple([e.name for e in running.values()]) if running else ())
+            if self._dispatching:
+                self.publish(done)
+                return
+            for sink in self._step_sinks:  # one a step: only to the sinks that read it (publish, narrowed)
+                try:
+                    sink.on_event(done)
+                except Exception:
+                    if id(sink) not in self._broken:
+                        self._broken.add(id(sink))
+                        log.exception("monitor %r raised on %s; it keeps receiving events", sink, "StepDone")
 
     def close(self) -> None:
         """Close every sink that has ``close()``."""
