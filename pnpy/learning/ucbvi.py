@@ -207,6 +207,7 @@ class UCBVI:
         self.n_observations = 0
         self._version = 0
         self._greedy_version = -1
+        self._stage_cache: tuple[tuple[int, int, int, int], tuple[np.ndarray, ...]] = ((-1, -1, -1, -1), ())
         self._greedy_q: list[np.ndarray] = [np.zeros(0) for _ in range(H)]
         self._greedy_v: list[np.ndarray] = [np.zeros(0) for _ in range(H + 1)]
 
@@ -491,20 +492,17 @@ class UCBVI:
             if bonus:
                 self._bonus_q[h] = np.zeros(0)
             return np.zeros(0), best
-        counts = stage.pair_count.view()
-        v_seen = v_next[stage.entry_next.view()]
-        weighted = stage.entry_count.view() * v_seen
-        pairs = stage.entry_pair.view()
+        counts, entry_next, entry_count, pairs, mean_reward, root = self._stage_arrays(stage)
+        v_seen = v_next[entry_next]
+        weighted = entry_count * v_seen
         q = np.bincount(pairs, weights=weighted, minlength=n_pairs) / counts
         expected_v = q.copy()
-        if self._reward_fn is None:
-            q += stage.pair_reward.view() / counts
-        else:
-            q += stage.pair_reward.view()
+        q += mean_reward
         if bonus:
             cap = self._cap[h]
             scale = np.minimum(cap, self._pair_bounds(stage)) if self._bounds and self.bonus_range == "bound" else cap
-            raw = self._bonus(stage, pairs, weighted, v_seen, expected_v, counts) + scale / (self.sigma * counts)
+            first = root if self.bonus == "hoeffding" else self._bonus(stage, pairs, weighted, v_seen, expected_v, counts)
+            raw = first + scale / (self.sigma * counts)
             added = np.minimum(self.bonus_scale * raw, cap)
             q += added
             self._bonus_q[h] = added
@@ -513,9 +511,31 @@ class UCBVI:
                 if self._bounds:
                     np.minimum(q, self._pair_bounds(stage), out=q)
         elif self.greedy_pessimism:
-            q -= self.greedy_pessimism * np.sqrt(1.0 / counts)
+            q -= self.greedy_pessimism * root
         np.maximum.at(best, stage.pair_state.view(), q)
         return q, best
+
+    def _stage_arrays(self, stage: _Counts) -> tuple[np.ndarray, ...]:
+        """What every stage's Q reads of these counts but not of V_{h+1}: N(s, a), the entries
+        (s', N(s, a, s'), their pair), the mean (or known) reward and sqrt(1/N). With counts
+        shared by the stages one backward induction reads them H times: made once per change of
+        the counts, not per stage. Read-only."""
+        key = (id(stage), self._version, stage.pair_count.size, stage.entry_count.size)
+        if self._stage_cache[0] != key:
+            counts = stage.pair_count.view()
+            reward = stage.pair_reward.view()
+            self._stage_cache = (
+                key,
+                (
+                    counts,
+                    stage.entry_next.view(),
+                    stage.entry_count.view(),
+                    stage.entry_pair.view(),
+                    reward / counts if self._reward_fn is None else reward,
+                    np.sqrt(1.0 / counts),
+                ),
+            )
+        return self._stage_cache[1]
 
     def _pair_bounds(self, stage: _Counts) -> np.ndarray:
         """The return bound of each visited pair of a stage (cached until pairs or bounds change)."""
