@@ -100,7 +100,9 @@ class TourSimulator:
         world = MuseumWorld(self.exhibits, self.model, plan_name, self.rng, t0)
         kb = TourKnowledge(clock, fluents={name: False for name in FLUENTS}, world=world)
         world.kb = kb
-        monitor = EngagementMonitor(world.source, clock)
+        # The samples are known in advance: polling at the action starts and ends gives the same
+        # records; a watched study polls each step, for its live engagement signal.
+        monitor = EngagementMonitor(world.source, clock, poll_each_step=self.watch is not None)
         observers: list[Any] = [monitor]
         recorder = None
         if self.store is not None:

@@ -289,3 +289,17 @@ def test_step_done_goes_only_to_the_sinks_that_ask_for_it():
     assert steps.of(StepDone) == everything.of(StepDone)  # every step but the last (the run ended in it)
     assert len(steps.of(StepDone)) == result.steps - 1
     assert ends.of(StepDone) == [] and len(ends.of(RunEnded)) == 1
+
+
+def test_engagement_records_are_the_same_when_polled_only_at_action_starts_and_ends():
+    """`poll_each_step=False`: every sample goes by its own time, and an action's end polls before
+    it closes, so the records do not change; the monitor then asks for no `StepDone`."""
+
+    def records(each_step: bool) -> list[EngagementRecord]:
+        mon = EngagementMonitor(ScriptedSource(SAMPLES), poll_each_step=each_step)
+        tour_runner(mon).run(max_seconds=60)
+        return list(mon.records)
+
+    assert records(False) == records(True)
+    assert [r.level for r in records(False)][:2] == ["LOW", "HIGH"]
+    assert StepDone not in EngagementMonitor(ScriptedSource([]), poll_each_step=False).wants

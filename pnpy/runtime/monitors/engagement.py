@@ -1,7 +1,7 @@
 """The engagement monitor: one engagement average per action, the learning layer's state and reward.
 
-It polls an `EngagementSource` on the run's clock (each step, and at every action start and
-end) and gives each sample to every action running at the sample's time ``t`` (in parallel
+It polls an `EngagementSource` on the run's clock (each step unless told not to, and at every
+action start and end) and gives each sample to every action running at the sample's time ``t`` (in parallel
 branches, all of them). When an action ends it records:
 
 * ``mean`` of the known samples taken between its start and its end (inclusive), ``count`` of
@@ -85,8 +85,17 @@ class EngagementMonitor(SinkBase):
     """Accumulates engagement per action from ``source`` (see the module docstring)."""
 
     def __init__(
-        self, source: EngagementSource, clock: Clock | None = None, publish: bool = True, history: int = 10_000
+        self,
+        source: EngagementSource,
+        clock: Clock | None = None,
+        publish: bool = True,
+        history: int = 10_000,
+        poll_each_step: bool = True,
     ) -> None:
+        """``poll_each_step=False`` polls only at action starts and ends: the records are the
+        same (every sample is given by its own time, and an action's end polls before it
+        closes), but ``current()`` and the sample taps then see samples only at those moments;
+        a simulator with samples known in advance saves a poll and a `StepDone` a step."""
         self.source = source
         self.clock = clock
         self.publish = publish
@@ -111,6 +120,8 @@ class EngagementMonitor(SinkBase):
             RunStarted: self._on_run_started,
             RunEnded: self._on_run_ended,
         }
+        if not poll_each_step:
+            del self._handlers[StepDone]
         self.wants = frozenset(self._handlers)
 
     def bind(self, hub: Any) -> None:
