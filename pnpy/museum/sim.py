@@ -101,8 +101,8 @@ class TourSimulator:
         kb = TourKnowledge(clock, fluents={name: False for name in FLUENTS}, world=world)
         world.kb = kb
         # The samples are known in advance: polling at the action starts and ends gives the same
-        # records; a watched study polls each step, for its live engagement signal.
-        monitor = EngagementMonitor(world.source, clock, poll_each_step=self.watch is not None)
+        # records (and a watched study's signal every sample, at those moments).
+        monitor = EngagementMonitor(world.source, clock, poll_each_step=False)
         observers: list[Any] = [monitor]
         recorder = None
         if self.store is not None:

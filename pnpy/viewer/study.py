@@ -119,10 +119,15 @@ class StudyFeed(LiveFeed):
         return frame
 
     def _signal(self, now: float | None) -> list[list[float | None]]:
-        """The samples of the last ``window`` seconds up to ``now``, as [t, value] (value None: unknown)."""
+        """The samples of the last ``window`` seconds up to ``now``, as [t, value] (value None:
+        unknown). The simulated tours' monitor polls at action starts and ends, so the window
+        ends at the latest sample when that is older than ``now`` (a window of signal, not a
+        window with its end not polled yet)."""
         if now is None:
             return []
         samples = list(self.study.samples)  # one C-level copy, in time order
+        if samples and samples[-1].t < now:
+            now = samples[-1].t
         first = bisect_left(samples, now - self.window, key=_time)
         last = bisect_right(samples, now, lo=first, key=_time)
         return [[s.t, s.value] for s in samples[first:last]]
