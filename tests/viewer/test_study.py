@@ -59,3 +59,16 @@ def test_static_choices_list_the_options_without_values(tmp_path: Path) -> None:
     choices = list(watch.sink.choices)
     assert choices and all(c.policy == "static" and c.state is None for c in choices)
     assert all(o.q is None and o.bonus is None and o.count is None for c in choices for o in c.options)
+
+
+def test_the_signal_window_ends_at_the_latest_sample_when_the_clock_is_ahead_of_it() -> None:
+    """The simulated tours' monitor polls at action starts and ends, so the clock may run ahead
+    of the samples polled so far: the window is the last `window` seconds of signal."""
+    from pnpy.engagement.base import EngagementSample
+
+    watch = StudyWatch()
+    feed = StudyFeed(watch, window=10.0)
+    watch.samples.extend(EngagementSample(float(t), 0.5) for t in range(100))
+    assert [t for t, _ in feed._signal(50.0)] == [float(t) for t in range(40, 51)]  # the clock's window
+    assert [t for t, _ in feed._signal(500.0)] == [float(t) for t in range(89, 100)]  # up to the latest sample
+    assert feed._signal(None) == []
