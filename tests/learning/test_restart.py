@@ -154,8 +154,11 @@ class Crash:
                 self.begun.append(msg["begin"])
 
 
-def kill_child(tmp: Path, seed: int, optimistic: bool, k: int, rng: random.Random) -> Crash:
-    """Run the child until it reports k tours, then SIGKILL it a random moment later."""
+def kill_child(tmp: Path, seed: int, optimistic: bool, k: int, rng: random.Random, mid_tour: bool = False) -> Crash:
+    """Run the child until it reports k tours, then SIGKILL it a random moment later; with
+    ``mid_tour``, as soon as it says an action of the next tour started (a tour is in flight:
+    its action runs for many steps), so that the kill is tested where it matters whatever the
+    speed of a tour against the child's work between tours."""
     tmp.mkdir(parents=True, exist_ok=True)
     script, db, err = tmp / "child.py", tmp / "episodes.db", tmp / "child.stderr"
     script.write_text(CHILD)
@@ -172,13 +175,18 @@ def kill_child(tmp: Path, seed: int, optimistic: bool, k: int, rng: random.Rando
                 assert line, f"the child ended before {k} tours:\n{err.read_text()}"
                 messages.append(json.loads(line))
                 tours += "tour" in messages[-1]
-            # A bit later, mid-tour ideally: after 0-3 more committed steps, then 0-20 ms.
-            for _ in range(rng.randrange(4)):
-                line = proc.stdout.readline()
-                messages.append(json.loads(line))
-                if "tour" in messages[-1]:
-                    break
-            time.sleep(rng.uniform(0.0, 0.02))
+            if mid_tour:  # right after an action of the next tour started
+                while "start" not in messages[-1]:
+                    line = proc.stdout.readline()
+                    assert line, f"the child ended before its next tour:\n{err.read_text()}"
+                    messages.append(json.loads(line))
+            else:  # a bit later, mid-tour or between two: after 0-3 more committed steps, then 0-20 ms
+                for _ in range(rng.randrange(4)):
+                    line = proc.stdout.readline()
+                    messages.append(json.loads(line))
+                    if "tour" in messages[-1]:
+                        break
+                time.sleep(rng.uniform(0.0, 0.02))
             proc.send_signal(signal.SIGKILL)
             proc.wait()
             rest = proc.stdout.read()
@@ -199,16 +207,17 @@ def kill_child(tmp: Path, seed: int, optimistic: bool, k: int, rng: random.Rando
     return crash
 
 
-SCENARIOS = [(11, True, 50), (12, True, 8), (13, True, 15), (14, False, 20)]
-"""(seed, optimistic_init, k). With seed 11 the optimistic model's C_s matters from tour 47 on."""
+SCENARIOS = [(11, True, 50, False), (12, True, 8, True), (13, True, 15, False), (14, False, 20, True)]
+"""(seed, optimistic_init, k, mid_tour). With seed 11 the optimistic model's C_s matters from
+tour 47 on. Two kills come at a random moment, two while an action of a tour runs."""
 
 
 @pytest.fixture(scope="module")
 def crashes(tmp_path_factory: pytest.TempPathFactory) -> list[Crash]:
     rng = random.Random(2024)
     return [
-        kill_child(tmp_path_factory.mktemp(f"crash{seed}"), seed, optimistic, k, rng)
-        for seed, optimistic, k in SCENARIOS
+        kill_child(tmp_path_factory.mktemp(f"crash{seed}"), seed, optimistic, k, rng, mid_tour)
+        for seed, optimistic, k, mid_tour in SCENARIOS
     ]
 
 
