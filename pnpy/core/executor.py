@@ -616,9 +616,21 @@ class Executor:
         atom of one action place, is read straight from the executable on that place (what
         `_make_lookup`'s answer would be, without the guard and lookup layers)."""
         guard = tr.guard
+        if isinstance(guard, Const):  # most transitions: no guard
+            return _always if guard.value else _never
         if isinstance(guard, Atom):
             spec = tr.internal.get(guard.name)
-            if spec is not None and spec[0] == "finished" and len(spec[1]) == 1:
+            if spec is None:  # one condition of the world: the step's cache, else the source
+                atom, cache, executor = guard.name, self._cache, self
+
+                def condition() -> bool:
+                    value = cache.get(atom, _UNASKED)
+                    if value is _UNASKED:
+                        value = cache[atom] = executor._conditions.value(atom)
+                    return True if value else False
+
+                return condition
+            if spec[0] == "finished" and len(spec[1]) == 1:
                 running, place = self.running, spec[1][0]
 
                 def finished() -> bool:
@@ -626,18 +638,6 @@ class Executor:
                     return ex is not None and (True if ex.finished else False)
 
                 return finished
-        if isinstance(guard, Const):  # most transitions: no guard
-            return _always if guard.value else _never
-        if isinstance(guard, Atom) and guard.name not in tr.internal:  # one condition of the world
-            atom, cache, executor = guard.name, self._cache, self
-
-            def condition() -> bool:
-                value = cache.get(atom, _UNASKED)
-                if value is _UNASKED:
-                    value = cache[atom] = executor._conditions.value(atom)
-                return True if value else False
-
-            return condition
         return partial(guard.compile(), self._make_lookup(tr))
 
     def _make_lookup(self, tr: PlanTransition) -> Callable[[str], bool | None]:

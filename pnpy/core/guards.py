@@ -187,19 +187,6 @@ class Const(Guard):
 
         return const
 
-    def compile(self) -> Eval:
-        """The constant, without the three-valued layer (the guard of most transitions)."""
-        fn = self.__dict__.get("_fn")
-        if fn is None:
-            value = self.value
-
-            def holds(value_of: ValueOf) -> bool:
-                return value
-
-            fn = holds
-            object.__setattr__(self, "_fn", fn)
-        return fn
-
     def _fmt(self) -> str:
         return "true" if self.value else "false"
 
@@ -237,20 +224,6 @@ class Atom(Guard):
             return True if v else False
 
         return atom
-
-    def compile(self) -> Eval:
-        """Whether the atom is true, without the three-valued layer: unknown (None) and false
-        both say no (the guard of an action's end, ``X.finished``, is one atom)."""
-        fn = self.__dict__.get("_fn")
-        if fn is None:
-            name = self.name
-
-            def holds(value_of: ValueOf) -> bool:
-                return True if value_of(name) else False
-
-            fn = holds
-            object.__setattr__(self, "_fn", fn)
-        return fn
 
     def _fmt(self) -> str:
         return self.name

@@ -501,8 +501,9 @@ class UCBVI:
         if bonus:
             cap = self._cap[h]
             scale = np.minimum(cap, self._pair_bounds(stage)) if self._bounds and self.bonus_range == "bound" else cap
-            first = root if self.bonus == "hoeffding" else self._bonus(stage, pairs, weighted, v_seen, expected_v, counts)
-            raw = first + scale / (self.sigma * counts)
+            raw = self._bonus(stage, pairs, weighted, v_seen, expected_v, counts, root, mean_reward) + scale / (
+                self.sigma * counts
+            )
             added = np.minimum(self.bonus_scale * raw, cap)
             q += added
             self._bonus_q[h] = added
@@ -552,14 +553,16 @@ class UCBVI:
         v_seen: np.ndarray,
         expected_v: np.ndarray,
         counts: np.ndarray,
+        root: np.ndarray,
+        mean_reward: np.ndarray,
     ) -> np.ndarray:
-        """The first term of the bonus: sqrt(1/N) (Hoeffding), or sqrt(2 (Var r + Var V') / N)."""
+        """The first term of the bonus: sqrt(1/N) (Hoeffding: ``root``, from `_stage_arrays`), or
+        sqrt(2 (Var r + Var V') / N)."""
         if self.bonus == "hoeffding":
-            return np.sqrt(1.0 / counts)
+            return root
         var_v = np.bincount(pairs, weights=weighted * v_seen, minlength=len(counts)) / counts - expected_v**2
         if self._reward_fn is None:
-            mean_r = stage.pair_reward.view() / counts
-            var_r = stage.pair_reward_sq.view() / counts - mean_r**2
+            var_r = stage.pair_reward_sq.view() / counts - mean_reward**2
         else:
             var_r = 0.0
         bernstein: np.ndarray = np.sqrt(2.0 * np.maximum(var_v + var_r, 0.0) / counts)

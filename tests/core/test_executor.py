@@ -208,12 +208,12 @@ def test_an_executable_that_cannot_be_made_has_failed() -> None:
     assert ("error", "arm") in kinds and ("fail", "arm") in kinds
 
 
-class _RaisesOnInterrupt:
-    """An executable whose interrupt() raises (a driver that cannot stop cleanly)."""
+class _Plain:
+    """A plain executable (no `ExecutableBase`) whose calls do nothing."""
 
     def __init__(self, name: str) -> None:
         self.name = name
-        self.finished = False
+        self.finished: object = False
         self.failed = False
 
     def start(self) -> None: ...
@@ -225,6 +225,12 @@ class _RaisesOnInterrupt:
     def resume(self) -> None: ...
 
     def fail(self) -> None: ...
+
+    def interrupt(self) -> None: ...
+
+
+class _RaisesOnInterrupt(_Plain):
+    """An executable whose interrupt() raises (a driver that cannot stop cleanly)."""
 
     def interrupt(self) -> None:
         raise RuntimeError("motor controller does not answer")
@@ -292,28 +298,16 @@ def test_observers_added_or_changing_their_wants_mid_run_are_routed_again() -> N
     assert [(type(e), e.step) for e in quiet.events] == [(StepStarted, 4)]
 
 
-class _FinishesAs:
-    """A plain executable (no `ExecutableBase`) that reports ``finished`` with a value of its own
-    after its first step: a truthy non-bool, or a falsy one."""
+class _FinishesAs(_Plain):
+    """A plain executable that reports ``finished`` with a value of its own after its first
+    step: a truthy non-bool, or a falsy one."""
 
     def __init__(self, name: str, value: object) -> None:
-        self.name = name
+        super().__init__(name)
         self.value = value
-        self.finished: object = False
-        self.failed = False
-
-    def start(self) -> None: ...
 
     def step(self) -> None:
         self.finished = self.value
-
-    def end(self) -> None: ...
-
-    def resume(self) -> None: ...
-
-    def fail(self) -> None: ...
-
-    def interrupt(self) -> None: ...
 
 
 def _one_action_plan() -> object:

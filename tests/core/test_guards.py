@@ -676,7 +676,7 @@ def test_short_circuit_equals_full_evaluation(guard: Guard) -> None:
 
 @pytest.mark.parametrize("value", [True, False, None, 1, 0, "x", ""])
 def test_a_compiled_atom_or_constant_holds_exactly_when_its_three_valued_form_is_true(value: object) -> None:
-    """`Atom.compile` and `Const.compile` skip the three-valued layer; they must agree with it."""
+    """`Guard.compile` (the two-valued form the executor calls) agrees with the three-valued one."""
     from pnpy.core.guards import FALSE, TRUE, Atom
 
     def look(name: str) -> object:

@@ -391,10 +391,9 @@ class ActionFactory(ExecutableFactoryBase):
         self.kb = kb
         self.subplan_specs = dict(subplan_specs or {})
         self.on_create = on_create
-        self._contexts: dict[int, ActionContext] = {}
-        """Per place: the context each of its instances gets a copy of at start."""
         self._made: dict[tuple[str, int], tuple[ActionSpec, ActionContext]] = {}
-        """Per (name, place) the executor asked for: its spec and context (one lookup a start)."""
+        """Per (name, place) the executor asked for: its spec, and the context each of its
+        instances gets a copy of at start (one lookup a start)."""
         # Sub-plans share the parent's factory (the executor passes only name and place), so
         # also know their places by (name, place); the root plan's own places come first.
         self._all = dict(self.specs)
@@ -408,10 +407,7 @@ class ActionFactory(ExecutableFactoryBase):
             spec = self._all.get((name, place)) or self._by_name(name)
             if spec is None:
                 raise LookupError(f"action {name!r} (place {place}) was not bound")
-            context = self._contexts.get(id(spec))  # the specs live as long as the factory
-            if context is None:
-                context = self._contexts[id(spec)] = _context_for(spec, self.clock, self.kb)
-            made = self._made[(name, place)] = (spec, context)
+            made = self._made[(name, place)] = (spec, _context_for(spec, self.clock, self.kb))
         bound = BoundAction(made[0], self.clock, self.kb, made[1])
         if self.on_create is not None:
             self.on_create(bound)

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import logging
 from collections import deque
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Sequence
 from typing import Any
 
 from pnpy.core.clock import Clock
@@ -205,8 +205,9 @@ class Monitors:
         finally:
             self._dispatching = False
 
-    def _deliver(self, ev: RunEvent) -> None:
-        for sink in self.sinks:
+    def _deliver(self, ev: RunEvent, sinks: Sequence[Any] | None = None) -> None:
+        """Give ``ev`` to ``sinks`` (default: every sink); a sink that raises is logged once."""
+        for sink in self.sinks if sinks is None else sinks:
             try:
                 sink.on_event(ev)
             except Exception:
@@ -228,14 +229,8 @@ class Monitors:
             done = StepDone(self.clock.now(), self.step, tuple([e.name for e in running.values()]) if running else ())
             if self._dispatching:
                 self.publish(done)
-                return
-            for sink in self._step_sinks:  # one a step: only to the sinks that read it (publish, narrowed)
-                try:
-                    sink.on_event(done)
-                except Exception:
-                    if id(sink) not in self._broken:
-                        self._broken.add(id(sink))
-                        log.exception("monitor %r raised on %s; it keeps receiving events", sink, "StepDone")
+            else:  # one a step: only to the sinks that read it
+                self._deliver(done, self._step_sinks)
 
     def close(self) -> None:
         """Close every sink that has ``close()``."""

@@ -259,23 +259,9 @@ def test_goto_may_name_a_choice_point() -> None:
     assert plan.choice_points[0].meta.place == "start_here"
 
 
-WHEN = """
-conditions: [visitorAsked]
-steps:
-  - describe
-  - choice: more
-    default:
-      if: visitorAsked
-      then: describeMore
-      else: moveOn
-    options:
-      - option: describeMore
-        when: visitorAsked
-      - option: moveOn
-        do: [nextExhibit]
-      - option: stop
-        do: [{fail: stopped}]
-"""
+WHEN = MORE.replace("      - describeMore\n", "      - option: describeMore\n        when: visitorAsked\n")
+"""`MORE` with describing more offered only when the visitor asked."""
+assert WHEN != MORE
 
 
 def test_an_option_with_when_is_guarded_and_the_others_are_not() -> None:
