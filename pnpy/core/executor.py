@@ -269,6 +269,9 @@ class Executor:
         self.unhandled_failure = unhandled_failure or plan.meta.unhandled_failure or "fail"
         if self.unhandled_failure not in UNHANDLED_FAILURE_MODES:
             raise ValueError(f"unhandled_failure must be one of {UNHANDLED_FAILURE_MODES}, got {self.unhandled_failure!r}")
+        self._fail_unhandled = self.unhandled_failure == "fail"
+        self._targets = plan.goal_places + plan.fail_places
+        """The goal and fail places with their counts: a step ends the plan only if one is reached."""
         self._fail_handled = tables.fail_handled
         self._stop_calls = tables.stop_calls
         self._calls = tables.calls
@@ -348,14 +351,28 @@ class Executor:
         running = self.running
         if running:
             self._step_executables()
-        candidates = self._fireable()
+        checks = self._checks  # _fireable(), inlined: once per step
+        candidates = [t for t in self.game.enabled() if checks[t]()]
         if candidates:
             self._fire(candidates)
-        if running:
-            self._release_unmarked()
-        self._check_end()
-        if self.status == RUNNING and running and self.unhandled_failure == "fail":
-            self._check_unhandled_failures()
+        marking = self.game.marking
+        if running:  # the checks of _release_unmarked and _check_unhandled_failures, inlined
+            for p in running:
+                if not marking[p]:
+                    self._release_unmarked()
+                    break
+        for p, n in self._targets:
+            if marking[p] >= n:
+                self._check_end()
+                break
+        else:
+            if self.strict:
+                self._check_end()
+        if running and self.status == RUNNING and self._fail_unhandled:
+            for ex in running.values():
+                if ex.failed:
+                    self._check_unhandled_failures()
+                    break
         return self.status
 
     def end_all(self, kind: str = END, report: str | None = None) -> None:
@@ -390,10 +407,6 @@ class Executor:
                     ex.step()
                 except Exception as exc:  # the executor never crashes because of an action
                     self._action_raised(place, ex, exc)
-
-    def _fireable(self) -> list[int]:
-        checks = self._checks
-        return [t for t in self.game.enabled() if checks[t]()]
 
     def _fire(self, candidates: list[int]) -> None:
         chosen: dict[int, str] = {}

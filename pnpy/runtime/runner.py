@@ -159,7 +159,8 @@ class Runner:
                     ex.stop(stopped)
                     break
                 ex.step()
-                hub.end_step()
+                if hub.sinks:  # a run nobody watches skips the call
+                    hub.end_step()
                 if ex.status != RUNNING:
                     break
                 if not ex.running and not ex.game.enabled():

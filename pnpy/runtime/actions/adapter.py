@@ -130,22 +130,25 @@ class ActionSpec:
 class BoundAction(ExecutableBase):
     """One action instance in one action place, as the executor drives it."""
 
+    # Until set on the instance, these are read from the class: one instance is made per start
+    # of every action, so its __init__ stores only what differs between instances.
+    action: Action | None = None
+    started_at: float | None = None
+    """Clock time of the first start."""
+    ended_at: float | None = None
+    """Clock time the action stopped running for good."""
+    _segment: float | None = None
+    _run_time: float = 0.0
+    _stopped: bool = False
+    _hooks: _Hooks = _NO_HOOKS
+    """The hooks of the action's class worth calling (set at start, from `_hooks_of`)."""
+
     def __init__(self, spec: ActionSpec, clock: Clock, kb: Any = None, context: ActionContext | None = None) -> None:
         self.spec = spec
         self.name = spec.name
         self.clock = clock
         self.kb = kb
         self.life = Lifecycle()
-        self.action: Action | None = None
-        self.started_at: float | None = None
-        """Clock time of the first start."""
-        self.ended_at: float | None = None
-        """Clock time the action stopped running for good."""
-        self._segment: float | None = None
-        self._run_time = 0.0
-        self._stopped = False
-        self._hooks = _NO_HOOKS
-        """The hooks of the action's class worth calling (set at start, from `_hooks_of`)."""
         if context is None:
             context = _context_for(spec, clock, kb)
         self._context = context
@@ -173,7 +176,7 @@ class BoundAction(ExecutableBase):
             self._fail_from(exc, "creating")
             return
         action.started_at = now
-        hooks = self._hooks = _hooks_of(type(action))
+        hooks = self._hooks = _HOOKS.get(type(action)) or _hooks_of(type(action))
         if hooks.on_start:
             self._hook(action.on_start, "on_start")
 
@@ -312,9 +315,11 @@ class BoundAction(ExecutableBase):
 
     def _apply_outcome(self) -> bool:
         """Apply what the action reported; True when it is no longer running."""
-        if self.action is None:
+        action = self.action
+        if action is None or action._outcome is None:
             return False
-        outcome = self.action.take_outcome()
+        with action._lock:  # action.take_outcome(), inlined: once per action that ends
+            outcome, action._outcome = action._outcome, None
         if outcome is None:
             return False
         if outcome.finished:  # the usual end of an action: _pause_clock and _stop share one reading

@@ -105,17 +105,19 @@ class Action:
     action_name: ClassVar[str | None] = None
     """Name in the registry; by default derived from the class name."""
 
+    started_at: float | None = None
+    """Clock time of the latest start or resume."""
+    progress: float | None = None
+    message: str | None = None
+    _outcome: Outcome | None = None
+    """(These four are read from the class until set: an action is made at every start.)"""
+
     def __init__(self, ctx: ActionContext) -> None:
         self.ctx = ctx
         self.name = ctx.name
         self.args = ctx.args
         self.clock = ctx.clock
         self.log = ctx.log
-        self.started_at: float | None = None
-        """Clock time of the latest start or resume."""
-        self.progress: float | None = None
-        self.message: str | None = None
-        self._outcome: Outcome | None = None
 
     _lock: ClassVar[threading.Lock] = threading.Lock()
     """Guards the outcome and feedback of every action (one lock for all: each hold is a few
@@ -152,7 +154,9 @@ class Action:
 
     def succeed(self) -> None:
         """Report that the action finished; applied at its next step."""
-        self._report(_FINISHED)
+        with self._lock:  # _report, inlined: the usual outcome of every action
+            if self._outcome is None:
+                self._outcome = _FINISHED
 
     def fail(self, reason: str = "failed") -> None:
         """Report that the action failed, with a short reason; applied at its next step."""
