@@ -20,7 +20,9 @@ load on the machine disturbs less; ratios, never asserts -- timings depend on th
    server running and one client (another process) reading its stream (goal: under 10%; the
    server's thread is in this process, so its CPU time is counted too; needs aiohttp). The viewer
    polls at 10 Hz, so its runs are long (20 times the steps, each run spanning many polls, fewer
-   repeats) and compared with bare runs of the same length, taking turns with them;
+   repeats) and compared with bare runs of the same length, taking turns with them; and the
+   floor under every monitor: an observer that reads each event the executor makes and does
+   nothing with it;
 4. a table of every mode's cost per step, its ratio to py_trees' one-behaviour tick (goal: at
    most 1) and, for the runs with monitors, their overhead.
 """
@@ -40,7 +42,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from pnpy.core.clock import VirtualClock  # noqa: E402
 from pnpy.core.diagnostics import Location  # noqa: E402
 from pnpy.core.executable import scripted_factory  # noqa: E402
-from pnpy.core.executor import Executor  # noqa: E402
+from pnpy.core.executor import ActionEvent, Executor, PlanEnded, StepStarted, TransitionFired  # noqa: E402
 from pnpy.core.plan import Plan, PlanBuilder  # noqa: E402
 from pnpy.engagement.base import EngagementSample, ScriptedSource  # noqa: E402
 from pnpy.runtime.actions import Action, Bindings  # noqa: E402
@@ -107,10 +109,23 @@ def core_step(plan: Plan, steps: int, duration: int = 1) -> float:
     return (time.process_time() - t0) / steps
 
 
-def bound_step(plan: Plan, steps: int, sinks: Callable[[], list[Any]] = list, impl: type = NoOp) -> float:
-    """Seconds per step of the full run loop with bound `Action`s, plus the given sinks."""
+class RawObserver:
+    """Reads every event the executor makes and does nothing with it: what any monitor pays
+    before it does anything (the floor under the monitors' overhead)."""
+
+    wants = frozenset({ActionEvent, PlanEnded, StepStarted, TransitionFired})
+
+    def on_event(self, event: object) -> None:
+        pass
+
+
+def bound_step(
+    plan: Plan, steps: int, sinks: Callable[[], list[Any]] = list, impl: type = NoOp, raw: bool = False
+) -> float:
+    """Seconds per step of the full run loop with bound `Action`s, plus the given sinks (``raw``:
+    and a `RawObserver` on the executor instead)."""
     made = sinks()
-    runner = Runner(plan, Bindings.of({"*": impl}), VirtualClock(dt=0.1), made)
+    runner = Runner(plan, Bindings.of({"*": impl}), VirtualClock(dt=0.1), made, executor_observers=[RawObserver()] if raw else ())
     t0 = time.process_time()
     result = runner.run(max_steps=steps)
     elapsed = time.process_time() - t0
@@ -246,11 +261,13 @@ def main(argv: list[str] | None = None) -> int:
             "bound+log": lambda: bound_step(seq, steps, log),
             "bound+eng": lambda: bound_step(seq, steps, engagement),
             "bound+both": lambda: bound_step(seq, steps, both),
+            "bound+raw": lambda: bound_step(seq, steps, raw=True),
             "hold core": lambda: core_step(hold, steps, duration=10**9),
             "hold": lambda: bound_step(hold, steps, impl=Hold),
             "hold+log": lambda: bound_step(hold, steps, log, Hold),
             "hold+eng": lambda: bound_step(hold, steps, engagement, Hold),
             "hold+both": lambda: bound_step(hold, steps, both, Hold),
+            "hold+raw": lambda: bound_step(hold, steps, impl=Hold, raw=True),
         }
         view_cases: dict[str, Callable[[], float]] = {}
         try:
@@ -299,7 +316,8 @@ def main(argv: list[str] | None = None) -> int:
     for title, base in ((f"worst case: an action ends and one starts every step ({lines_seq:.1f} log lines/step)", "bound"),
                         ("steady: one action running, nothing fires (0 log lines/step)", "hold")):
         print(title)
-        for label, key in (("JSONL event log", "+log"), ("engagement monitor, 1 sample/step", "+eng"), ("both", "+both")):
+        for label, key in (("JSONL event log", "+log"), ("engagement monitor, 1 sample/step", "+eng"), ("both", "+both"),
+                           ("floor: a do-nothing observer of the executor's events", "+raw")):
             value = r[base + key]
             print(f"  {label:54} {value * us:>9.2f} us/step  {100 * (value / r[base] - 1):+6.1f}%")
         if base + "+view" in rv:
@@ -315,8 +333,8 @@ def main(argv: list[str] | None = None) -> int:
         one = r["py_trees one"]
         print(f"\nEvery mode per step against py_trees' one-behaviour tick ({one * us:.2f} us; goal: pnpy/py_trees <= 1)")
         print(f"  {'mode':20} {'us/step':>9} {'pnpy/py_trees':>14} {'monitor overhead':>17}")
-        modes = ("core", "bound", "bound+log", "bound+eng", "bound+both",
-                 "hold core", "hold", "hold+log", "hold+eng", "hold+both")
+        modes = ("core", "bound", "bound+log", "bound+eng", "bound+both", "bound+raw",
+                 "hold core", "hold", "hold+log", "hold+eng", "hold+both", "hold+raw")
         for key in modes:
             base = "bound" if key.startswith("bound+") else "hold" if key.startswith("hold+") else None
             extra = f"{100 * (r[key] / r[base] - 1):+16.1f}%" if base else f"{'':>17}"
