@@ -351,12 +351,15 @@ class Executor:
         running = self.running
         if running:
             self._step_executables()
-        checks = self._checks  # _fireable(), inlined: once per step
-        candidates = [t for t in self.game.enabled() if checks[t]()]
+        checks = self._checks
+        candidates = [t for t in self.game.enabled() if checks[t]()]  # enabled, the guard holding
         if candidates:
             self._fire(candidates)
+        # Each helper below is called only when there is something for it: a running action whose
+        # place lost its token, a goal or fail place reached (strict mode: always asked), a failed
+        # action. Most steps have none of them, and the looks cost less than the calls.
         marking = self.game.marking
-        if running:  # the checks of _release_unmarked and _check_unhandled_failures, inlined
+        if running:
             for p in running:
                 if not marking[p]:
                     self._release_unmarked()
