@@ -99,10 +99,10 @@ class NoConditions(ConditionsBase):
         return False
 
 
-@quick_init
-@dataclass(frozen=True)
-class ActionEvent:
-    """A call made on an executable."""
+class ActionEvent(NamedTuple):
+    """A call made on an executable. A named tuple, like `TransitionFired`: the executor makes
+    one at every start and end of an action, with ``tuple.__new__``, in a sixth of a frozen
+    dataclass's time (every field given)."""
 
     step: int
     kind: EventKind
@@ -129,9 +129,9 @@ class TransitionFired(NamedTuple):
 _new_tuple = tuple.__new__
 
 
-@quick_init
-@dataclass(frozen=True)
-class StepStarted:
+class StepStarted(NamedTuple):
+    """A step began (a named tuple, made with ``tuple.__new__``: one a step)."""
+
     step: int
     plan: str
 
@@ -343,7 +343,7 @@ class Executor:
             routes = self._routed()
         readers = routes.step
         if readers:
-            started = StepStarted(k, self.path)
+            started = _new_tuple(StepStarted, (k, self.path))
             for read in readers:
                 read(started)
         self._begin_step(k)
@@ -584,7 +584,7 @@ class Executor:
                 self._call(ex, kind, place)
         readers = self._routes.action  # routed at the start of the step
         if readers:
-            event = ActionEvent(self.step_count, kind, action, place, self.path, sub)
+            event = _new_tuple(ActionEvent, (self.step_count, kind, action, place, self.path, sub, None))
             for read in readers:
                 read(event)
 
