@@ -10,6 +10,7 @@ from typing import Any
 import pytest
 
 from pnpy.core.clock import VirtualClock
+from pnpy.core.states import ActionState
 from pnpy.engagement.base import EngagementSample, ScriptedSource
 from pnpy.formats.loader import load_plan
 from pnpy.learning.store import EpisodeStore
@@ -262,6 +263,12 @@ def test_jsonl_encoding_matches_the_json_module():
         RunStarted(0.0, "tour", "x.pnml", "static", {"init": 1}, {"k": [1, 2.5, None], "on": True, "n": {"a": False}}),
         RunStarted(0.0, "tour", "x.pnml", "static", {"init": 1}, {1: "int key", "b": 2}),
         RunEnded(float("inf"), 9, "tour", "goal", None),
+        # the scalars written inline: bools, a string enum, an empty dict, and the same fields otherwise
+        ActionEnded(2.0, 4, "tour", "a", "p1", ActionState.FINISHED, None, 0.5, True),
+        ActionEnded(2.0, 4, "tour", "a", "p1", ActionState.FAILED, "timeout", float("nan"), False),
+        ActionStarted(0.5, 1, "tour", "a", "p1", {}, True),
+        ActionStarted(0.5, 1, "tour", "a", "p1", {"target": "A", "speed": 0.5, "ok": False}, False),
+        MarkingChanged(0.25, 2, "tour", {}, (), {}),
     ]
     from pnpy.runtime.monitors.events import to_dict
 
@@ -271,6 +278,8 @@ def test_jsonl_encoding_matches_the_json_module():
         expected = to_dict(ev)
         if isinstance(ev, RunEnded):
             expected["t"] = None  # JSON has no infinity
+        if isinstance(ev, ActionEnded) and ev.duration != ev.duration:
+            expected["duration"] = None  # nor NaN
         assert json.loads(line) == json.loads(json.dumps(expected))
 
 
