@@ -269,7 +269,6 @@ class Executor:
         self.unhandled_failure = unhandled_failure or plan.meta.unhandled_failure or "fail"
         if self.unhandled_failure not in UNHANDLED_FAILURE_MODES:
             raise ValueError(f"unhandled_failure must be one of {UNHANDLED_FAILURE_MODES}, got {self.unhandled_failure!r}")
-        self._fail_unhandled = self.unhandled_failure == "fail"
         self._targets = plan.goal_places + plan.fail_places
         """The goal and fail places with their counts: a step ends the plan only if one is reached."""
         self._fail_handled = tables.fail_handled
@@ -371,7 +370,7 @@ class Executor:
         else:
             if self.strict:
                 self._check_end()
-        if running and self.status == RUNNING and self._fail_unhandled:
+        if running and self.status == RUNNING and self.unhandled_failure == "fail":
             for ex in running.values():
                 if ex.failed:
                     self._check_unhandled_failures()
@@ -485,18 +484,10 @@ class Executor:
             self._emit_action(RELEASE, ex.name, place)
 
     def _check_end(self) -> None:
+        """End the plan if a goal or fail place is reached (`step` asks only when a target place
+        holds its count, or always in strict mode)."""
         marking = self.game.marking
         plan = self.plan
-        if not self.strict:  # the usual case, inlined from _reached: any target at its count
-            for p, n in plan.goal_places:
-                if marking[p] >= n:
-                    break
-            else:
-                for p, n in plan.fail_places:
-                    if marking[p] >= n:
-                        break
-                else:
-                    return
         goal = self._reached(plan.goal_places, marking)
         fail = None if goal is not None else self._reached(plan.fail_places, marking)
         if goal is None and fail is None:
