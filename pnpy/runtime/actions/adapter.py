@@ -315,11 +315,9 @@ class BoundAction(ExecutableBase):
 
     def _apply_outcome(self) -> bool:
         """Apply what the action reported; True when it is no longer running."""
-        action = self.action
-        if action is None or action._outcome is None:
+        if self.action is None:
             return False
-        with action._lock:  # action.take_outcome(), inlined: once per action that ends
-            outcome, action._outcome = action._outcome, None
+        outcome = self.action.take_outcome()
         if outcome is None:
             return False
         if outcome.finished:  # the usual end of an action: _pause_clock and _stop share one reading

@@ -154,9 +154,7 @@ class Action:
 
     def succeed(self) -> None:
         """Report that the action finished; applied at its next step."""
-        with self._lock:  # _report, inlined: the usual outcome of every action
-            if self._outcome is None:
-                self._outcome = _FINISHED
+        self._report(_FINISHED)
 
     def fail(self, reason: str = "failed") -> None:
         """Report that the action failed, with a short reason; applied at its next step."""
