@@ -6,6 +6,7 @@ import pytest
 
 from pnpy.core.executable import ScriptedExecutable, scripted_factory
 from pnpy.core.executor import ActionEvent, Choice, Executor, PlanEnded, StepStarted, TransitionFired
+from pnpy.core.plan import Plan
 from pnpy.formats.loader import load_plan
 from pnpy.tools.dryrun import dry_run
 from tests.helpers import FIXTURES
@@ -155,20 +156,25 @@ def test_stop_interrupts_running_actions() -> None:
     assert not ex.running
 
 
-def test_an_action_whose_token_is_taken_without_a_call_is_released() -> None:
+def _one_action_plan(action: str = "arm", leave: str = "arm.end") -> Plan:
+    """init -> ``action``.start -> ``action``.exec -> (a transition labelled ``leave``) -> goal."""
     from pnpy.core.diagnostics import Location
     from pnpy.core.plan import PlanBuilder
 
     loc = Location("t.pnml")
-    b = PlanBuilder("rel", "t.pnml")
+    b = PlanBuilder("one", "t.pnml")
     b.add_place("p0", "init", 1, loc)
-    b.add_place("w", "timer.exec", 0, loc)
+    b.add_place("a", f"{action}.exec", 0, loc)
     b.add_place("g", "goal", 0, loc)
-    b.add_transition("t0", "timer.start", loc)
-    b.add_transition("t1", "[stop]", loc)  # takes the timer's token, calls nothing on it
-    for s_, d in (("p0", "t0"), ("t0", "w"), ("w", "t1"), ("t1", "g")):
+    b.add_transition("t0", f"{action}.start", loc)
+    b.add_transition("t1", leave, loc)
+    for s_, d in (("p0", "t0"), ("t0", "a"), ("a", "t1"), ("t1", "g")):
         b.add_arc(s_, d, 1, loc)
-    plan = b.build()
+    return b.build()
+
+
+def test_an_action_whose_token_is_taken_without_a_call_is_released() -> None:
+    plan = _one_action_plan("timer", "[stop]")  # t1 takes the timer's token, calls nothing on it
     made: list[ScriptedExecutable] = []
 
     def factory(name: str, place: int) -> ScriptedExecutable:
@@ -310,27 +316,11 @@ class _FinishesAs(_Plain):
         self.finished = self.value
 
 
-def _one_action_plan() -> object:
-    from pnpy.core.diagnostics import Location
-    from pnpy.core.plan import PlanBuilder
-
-    loc = Location("t.pnml")
-    b = PlanBuilder("one", "t.pnml")
-    b.add_place("p0", "init", 1, loc)
-    b.add_place("a", "arm.exec", 0, loc)
-    b.add_place("g", "goal", 0, loc)
-    b.add_transition("t0", "arm.start", loc)
-    b.add_transition("t1", "arm.end", loc)  # default guard: the one atom arm.finished
-    for s_, d in (("p0", "t0"), ("t0", "a"), ("a", "t1"), ("t1", "g")):
-        b.add_arc(s_, d, 1, loc)
-    return b.build()
-
-
 @pytest.mark.parametrize(("value", "ends"), [(True, True), (1, True), ("yes", True), (0, False), (None, False)])
 def test_an_action_end_reads_finished_by_its_truth(value: object, ends: bool) -> None:
     """The end transition's guard, one `X.finished` atom, is read straight from the executable
     on its place: by truth value, as the guard language reads any atom."""
-    plan = _one_action_plan()
+    plan = _one_action_plan()  # arm.end's default guard: the one atom arm.finished
     ex = Executor(plan, lambda name, place: _FinishesAs(name, value))  # type: ignore[arg-type]
     status = ex.run(6)
     assert status == ("goal" if ends else "running")
