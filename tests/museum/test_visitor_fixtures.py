@@ -1,7 +1,8 @@
 """Visitor models kept as test fixtures (tests/fixtures/visitors/) and loading models from files.
 
-The four fixture models differ in structure from the default one (groups that vote to leave,
-theme- and time-driven visitors, another gallery with crowds, visitors on a time budget). Each is checked for the
+The five fixture models differ in structure from the default one (groups that vote to leave,
+theme- and time-driven visitors, another gallery with crowds, visitors on a time budget,
+visitors who follow a tour's story through time). Each is checked for the
 interface, reproducibility, plausible static tours, and room for another fixed policy to do
 clearly better or worse, so that a learner's results can be re-checked on visitors it was
 never tuned to.
@@ -39,6 +40,7 @@ MODELS: dict[str, tuple[str, Path | None]] = {
     "themes": ("tests/fixtures/visitors/themes.py:ThemeVisitorModel", None),
     "gallery": ("tests/fixtures/visitors/gallery.py:GalleryVisitorModel", GALLERY_B),
     "budget": ("tests/fixtures/visitors/budget.py:BudgetVisitorModel", None),
+    "narrative": ("tests/fixtures/visitors/narrative.py:NarrativeVisitorModel", None),
 }
 
 
