@@ -63,10 +63,12 @@ class LearnerConfig:
     on the museum, docs/museum.md)."""
     bonus_scale: float = 1.0
     """Factor on the whole exploration bonus."""
-    bonus_range: str = "horizon"
-    """The range in the bonus's (range)/(sigma N) term: "horizon" (the paper's H - h) or "bound" (the
-    option's return bound from the nets, with `net_bounds`: measured better on three visitor models
-    and much worse on the other gallery, so not the default; docs/museum.md, "The bonus's range")."""
+    bonus_range: str = "bound"
+    """The range in the bonus's (range)/(sigma N) term: "bound" (the option's return bound from the
+    nets, with `net_bounds`: the most reward the option can still lead to, at most H - h) or
+    "horizon" (the paper's H - h). "bound" took a larger share of the best fixed policy's gain on
+    the visitor models taken together, and on the one that gains least (docs/museum.md, "The
+    bonus's range")."""
     untried: str = "propagate"
     """How an untried pair's optimism spreads: "propagate" (its state is worth the pair's bound)
     or "local" (tried when its state is reached, the state worth its best tried action)."""
