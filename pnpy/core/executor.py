@@ -129,6 +129,13 @@ class TransitionFired(NamedTuple):
 _new_tuple = tuple.__new__
 
 
+class UnfiredActionEvent:
+    """Not an event but a name for some: in an observer's `wants`, the `ActionEvent`s no fired
+    transition names (a release, what the plan's end or a stop ends, an acknowledged failure, an
+    error), without the starts and ends each firing makes. A reader of `TransitionFired` names
+    those from `Executor.calls_of` and reads these for the rest (the live viewer does)."""
+
+
 class StepStarted(NamedTuple):
     """A step began (a named tuple, made with ``tuple.__new__``: one a step)."""
 
@@ -153,7 +160,8 @@ class Observer(Protocol):
     """Anything that watches execution: one method, typed events.
 
     An observer may also say which event types it reads (`ObserverBase.wants`: a collection of
-    `StepStarted`, `TransitionFired`, `ActionEvent`, `PlanEnded`; None: all). The executor
+    `StepStarted`, `TransitionFired`, `ActionEvent`, `PlanEnded`, and `UnfiredActionEvent` for
+    the action events no firing names; None: all). The executor
     makes an event only when some observer reads its type, so an observer that reads nothing
     costs nothing per step. Events are routed when a step starts: an observer added, or whose
     `wants` changed (it calls `Executor.reroute()`), reads from the next step on."""
@@ -192,16 +200,20 @@ class _Routes:
     fired: tuple[Reader, ...]
     action: tuple[Reader, ...]
     ended: tuple[Reader, ...]
+    unfired: tuple[Reader, ...]
+    """The readers of the action events no transition names: those of every `ActionEvent` and
+    those of `UnfiredActionEvent`."""
 
     @classmethod
     def of(cls, observers: list[Observer], version: int) -> _Routes:
         wants = [(o, wants_of(o)) for o in observers]
 
-        def reading(kind: type) -> tuple[Reader, ...]:
-            return tuple(o.on_event for o, w in wants if w is None or kind in w)
+        def reading(*kinds: type) -> tuple[Reader, ...]:
+            return tuple(o.on_event for o, w in wants if w is None or any(k in w for k in kinds))
 
         return cls(
-            len(observers), version, reading(StepStarted), reading(TransitionFired), reading(ActionEvent), reading(PlanEnded)
+            len(observers), version, reading(StepStarted), reading(TransitionFired), reading(ActionEvent), reading(PlanEnded),
+            reading(ActionEvent, UnfiredActionEvent),
         )
 
 
@@ -680,7 +692,7 @@ class Executor:
     def _emit(self, event: ActionEvent | PlanEnded) -> None:
         """Deliver an action or plan-end event to the observers that read its type."""
         routes = self._routed()
-        readers = routes.action if type(event) is ActionEvent else routes.ended
+        readers = routes.unfired if type(event) is ActionEvent else routes.ended
         if readers:
             self._deliver(readers, event)
 
@@ -690,7 +702,7 @@ class Executor:
             read(event)
 
     def _emit_action(self, kind: EventKind, action: str, place: int) -> None:
-        readers = self._routed().action
+        readers = self._routed().unfired
         if readers:
             sub = action in self.plan.subplans
             self._deliver(readers, ActionEvent(self.step_count, kind, action, place, self.path, subplan=sub))

@@ -7,7 +7,8 @@ sinks publish: `ActionEngagement`, `ActionError`), so the hub makes no per-step 
 `RunStarted` it puts a tap among the executor's observers, which appends the executor's own bare
 `TransitionFired` events (the tap's `wants`: a step in which nothing fires makes no event for
 it, and the action events a transition makes are named from its calls, `Executor.calls_of`, so
-the executor makes none for the page) to a deque of their own. When a deque is full its oldest
+the executor makes none for the page) and the rare action events no firing makes
+(`UnfiredActionEvent`: a release, the stop of what runs at the end) to a deque of their own. When a deque is full its oldest
 events are dropped. The feed counts what it missed in steps (``unseen_steps``): when a poll finds the deque
 full, or names only its ``tail``, the root plan's steps before the first event it names and after
 the last one it named before are steps whose events it never named.
@@ -32,7 +33,7 @@ from collections import deque
 from itertools import repeat
 from typing import Any, Protocol
 
-from pnpy.core.executor import Executor, SubPlanExecutable, TransitionFired, running_executors
+from pnpy.core.executor import ActionEvent, Executor, SubPlanExecutable, TransitionFired, UnfiredActionEvent, running_executors
 from pnpy.core.states import EventKind
 from pnpy.runtime.monitors.events import ActionEngagement, ActionError, RunEnded, RunEvent, RunStarted, to_dict
 from pnpy.runtime.monitors.hub import Monitors
@@ -47,9 +48,10 @@ _KINDS = {
     EventKind.END: ("action_ended", "ended"),
     EventKind.FAIL: ("action_ended", "failed"),
     EventKind.INTERRUPT: ("action_interrupted", None),
+    EventKind.RELEASE: ("action_ended", "released"),
 }
-"""The kinds of a transition's calls -> (the log's event name, status); an action's error comes as the
-hub's `ActionError`."""
+"""The kinds of the action events the page lists -> (the log's event name, status); an action's
+error comes as the hub's `ActionError`."""
 
 
 class Choice(Protocol):
@@ -67,12 +69,12 @@ class _Tap:
     """The executor observer: its ``on_event`` is the deque's ``append`` itself."""
 
     __slots__ = ("on_event",)
-    wants = frozenset({TransitionFired})
+    wants = frozenset({TransitionFired, UnfiredActionEvent})
     """What the page lists: the fired transitions and, named from each one's calls
-    (`Executor.calls_of`), the action events it made; the marking and the running actions are read
-    from the executor. One event a step, not three: the executor makes no `ActionEvent` for the
-    page (the rare ones no transition makes, a release or the stop of what still runs at the
-    end, show as the action leaving the running list)."""
+    (`Executor.calls_of`), the action events it made, and the rare action events no transition
+    makes (a release, the stop of what still runs at the end); the marking and the running
+    actions are read from the executor. One event a step, not three: the executor makes no
+    `ActionEvent` for the page at a firing."""
 
     def __init__(self, queue: deque[object]) -> None:
         self.on_event = queue.append
@@ -301,6 +303,12 @@ class LiveFeed:
                                  "label": ex.plan.transitions[event.transition].name, "chosen_by": event.chosen_by})
             for call, action, place, sub in ex.calls_of(event.transition):  # the action events it made
                 self._apply_action(ex, call, action, place, sub, event.step, now)
+            return
+        if kind is ActionEvent:  # one no transition made
+            assert isinstance(event, ActionEvent)
+            ex = self._executors.get(event.plan)
+            if ex is not None and 0 <= event.place < len(ex.plan.places):
+                self._apply_action(ex, event.kind, event.action, event.place, event.subplan, event.step, now)
             return
         if isinstance(event, RunEvent):
             if kind is RunStarted:

@@ -17,7 +17,7 @@ __all__ = ["EVENT_KINDS", "ViewState"]
 EVENT_KINDS = ("start", "end", "fail", "interrupt", "resume", "error", "release", "choice", "outcome", "run")
 """The kinds of the page's event list (``kind`` of each entry of ``frame()["events"]``)."""
 
-_ENDED = {"finished": "end", "failed": "fail"}
+_ENDED = {"finished": "end", "failed": "fail", "released": "release"}
 
 
 class ViewState:

@@ -20,7 +20,7 @@ def test_the_hub_makes_no_per_step_event_for_the_viewer() -> None:
     assert not any(hub.sink_wants(kind) for kind in (StepDone, MarkingChanged, TransitionTaken, ActionStarted))
     run.step(20)
     assert [type(e).__name__ for e in sink.notes] == ["RunStarted", "RunEnded"]
-    assert {type(e).__name__ for e in sink.queue} == {"RunMark", "TransitionFired"}  # the tap's wants: no ActionEvent
+    assert {type(e).__name__ for e in sink.queue} == {"RunMark", "TransitionFired"}  # no ActionEvent at a firing
     run.close()
     assert sink.closed and sink._tap not in run.runner.executor.observers  # closing takes the tap away
 
@@ -60,6 +60,22 @@ def test_the_page_names_the_action_events_each_fired_transition_made() -> None:
     assert len(recorder.seen) > 6 and any("/" in p for p, _, _ in recorder.seen)
     assert named == recorder.seen  # sub-plans' actions too, in the executor's order
     runner.monitors.close()
+
+
+def test_the_page_lists_the_action_events_no_transition_made() -> None:
+    sink, recorder = LiveSink(), _ActionRecorder()
+    feed = LiveFeed(sink, history=200, tail=10_000)
+    run = ScriptedRun(two_actions("first_50", "second_50"), [sink])
+    run.runner.executor.observers.append(recorder)
+    run.step(3)
+    feed.poll()
+    run.runner.executor.stop()  # from outside: what runs is interrupted, no transition fires
+    frame = feed.poll()
+    stopped = [e for e in frame["events"] if e["kind"] == "interrupt"]
+    assert [e["text"] for e in stopped] == ["first_50 interrupted"]
+    assert recorder.seen[-1] == ("two", "first_50", "interrupt")  # the executor made it outside a firing
+    assert {type(e).__name__ for e in sink.queue} <= {"RunMark", "TransitionFired", "ActionEvent"}
+    run.close()
 
 
 def test_sub_plan_actions_are_listed_with_their_path() -> None:

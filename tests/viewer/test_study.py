@@ -37,8 +37,12 @@ def test_the_feed_follows_a_study_and_its_figures_are_the_reports(tmp_path: Path
         assert abs(study["phases"][name]["completion_rate"] - stats.completion_rate) < 1e-9
     assert frame["plan"] in watch.plans and frame["marking"]  # the last tour, drawn
     assert frame["unseen_runs"] == 319  # one poll: every tour but the last went by unseen
-    # the engagement signal: the last window of simulated time, up to the frame's clock
-    assert frame["samples"] and all(frame["t"] - feed.window <= t <= frame["t"] for t, _ in frame["samples"])
+    # the engagement signal: the last window of simulated time, up to the frame's clock or, when the
+    # last sample is older (the tour ended between two polls of its monitor), up to that sample
+    samples = frame["samples"]
+    end = samples[-1][0] if samples else None
+    assert end is not None and end <= frame["t"] and frame["t"] - end < 60
+    assert all(end - feed.window <= t <= end for t, _ in samples) and samples[0][0] < end - feed.window + 5
     choices = frame["choices"]
     assert choices and all(c["policy"] == "ucbvi" for c in choices)
     for c in choices:
