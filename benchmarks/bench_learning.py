@@ -1,6 +1,6 @@
 """What the learner gives, not how fast: learning curves against static and the best fixed policy.
 
-For each visitor model (the default and the three test-fixture models, written before anything
+For each visitor model (the default and five test-fixture models, written before anything
 was tuned) and seed, two studies run through the full executor: pnpy's learner and the paper's
 (`--paper`). Printed per model: exhibits described and completion (ended after every exhibit)
 of the static phase, the learning phase, the evaluation phase (the learned policy without
@@ -35,6 +35,8 @@ MODELS: dict[str, tuple[str, str | None]] = {
     "groups": (str(FIXTURES / "groups.py") + ":GroupVisitorModel", None),
     "themes": (str(FIXTURES / "themes.py") + ":ThemeVisitorModel", None),
     "gallery": (str(FIXTURES / "gallery.py") + ":GalleryVisitorModel", str(FIXTURES / "gallery_b.data.yaml")),
+    "budget": (str(FIXTURES / "budget.py") + ":BudgetVisitorModel", None),
+    "narrative": (str(FIXTURES / "narrative.py") + ":NarrativeVisitorModel", None),
 }
 BLOCK = 100
 
@@ -95,9 +97,9 @@ def main() -> int:
 
     models = args.models or (["default"] if args.quick else list(MODELS))
     seeds = args.seeds or ([0] if args.quick else [0, 1, 2])
-    sizes = (600, 600, 200) if args.quick else (2300, 1250, 400)
+    sizes = (600, 600, 200) if args.quick else (2300, 1250, 1000)
     out: dict[str, dict] = {}
-    print(f"{'model':<9}{'learner':<7}{'phase':<12}{'exhibits':>10}{'vs static':>16}{'completed':>11}{'vs static':>16}")
+    print(f"{'model':<10}{'learner':<7}{'phase':<12}{'exhibits':>10}{'vs static':>16}{'completed':>11}{'vs static':>16}")
     jobs = [(name, learner, s) for name in models for learner in ("pnpy", "paper") for s in seeds]
     with ProcessPoolExecutor(args.jobs) as pool:
         futures = {
@@ -116,11 +118,11 @@ def main() -> int:
                 co = [r.phases[phase]["completion"] for r in rs]
                 dex = [pct(r.phases[phase]["exhibits"], r.phases["static"]["exhibits"]) for r in rs]
                 dco = [pct(r.phases[phase]["completion"], r.phases["static"]["completion"]) for r in rs]
-                print(f"{name:<9}{learner:<7}{phase:<12}{statistics.mean(ex):>10.2f}{spread(dex):>16}"
+                print(f"{name:<10}{learner:<7}{phase:<12}{statistics.mean(ex):>10.2f}{spread(dex):>16}"
                       f"{100 * statistics.mean(co):>10.1f}%{spread(dco):>16}")
         static_ex = statistics.mean(r.phases["static"]["exhibits"] for r in runs["pnpy"])
         static_co = statistics.mean(r.phases["static"]["completion"] for r in runs["pnpy"])
-        print(f"{name:<9}{'fixed':<7}{'best fixed':<12}{ref.pooled.exhibits_mean:>10.2f}"
+        print(f"{name:<10}{'fixed':<7}{'best fixed':<12}{ref.pooled.exhibits_mean:>10.2f}"
               f"{pct(ref.pooled.exhibits_mean, static_ex):>+15.1f}%"
               f"{100 * ref.pooled.completion_rate:>10.1f}%{pct(ref.pooled.completion_rate, static_co):>+15.1f}%")
     if args.json:
@@ -132,16 +134,23 @@ def main() -> int:
 
 
 def plot(out: dict[str, dict], path: Path) -> None:
-    """Exhibits (top) and completion (bottom) per 100 learning tours, one column per model."""
+    """Exhibits (top) and completion (below it) per 100 learning tours, one panel pair per model,
+    three models a row."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(4.2 * len(out), 6.4), dpi=100)
+    ncols = min(3, len(out))
+    bands = -(-len(out) // ncols)
+    fig = Figure(figsize=(4.2 * ncols, 6.4 * bands), dpi=100)
     FigureCanvasAgg(fig)
-    axes = fig.subplots(2, len(out), squeeze=False)
-    for col, (name, data) in enumerate(out.items()):
+    axes = fig.subplots(2 * bands, ncols, squeeze=False)
+    for extra in range(len(out), bands * ncols):
+        for row in (0, 1):
+            axes[2 * (extra // ncols) + row][extra % ncols].set_visible(False)
+    for index, (name, data) in enumerate(out.items()):
+        band, col = divmod(index, ncols)
         for row, (key, label) in enumerate((("exhibits", "exhibits per tour"), ("completion", "completed (%)"))):
-            ax = axes[row][col]
+            ax = axes[2 * band + row][col]
             scale = 100.0 if key == "completion" else 1.0
             for learner, color in (("pnpy", "tab:blue"), ("paper", "tab:orange")):
                 runs = data["runs"][learner]
@@ -155,7 +164,7 @@ def plot(out: dict[str, dict], path: Path) -> None:
             ax.axhline(scale * data["reference"][key], color="tab:green", ls="-.", label="best fixed")
             ax.set_title(f"{name}: {label}", fontsize=9)
             ax.set_xlabel("learning tours", fontsize=8)
-            if row == 0 and col == 0:
+            if row == 0 and index == 0:
                 ax.legend(fontsize=6)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -71,7 +71,8 @@ class StudyConfig:
     static: int = 2300
     learning: int = round(8 * TOURS_PER_WEEK)
     verification: int = round(2 * TOURS_PER_WEEK)
-    evaluation: int = 400
+    evaluation: int = 1000
+    """Tours with the learned policy, learning off: 1,000 keep the row within about ±3% (400: ±4-5%)."""
     seed: int = 0
     visitor_model: str = "pnpy.museum.visitor:DefaultVisitorModel"
     plans: list[str] = field(default_factory=lambda: [str(default_plan())])
