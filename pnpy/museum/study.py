@@ -241,6 +241,7 @@ def _warm_start(
     echo(
         f"learning: UCBVI ({which}) warm-started from {warm} static steps"
         f" (sigma={learner.sigma}, H={horizon}"
+        + (", bonus over the options' bounds" if learner.bonus_range == "bound" and learner.net_bounds else "")
         + (f", sharing {learner.share:g} up to {learner.share_cap:g} steps a pair" if learner.share else "")
         + (f", counts halving every {learner.memory:g} tours" if math.isfinite(learner.memory) else "")
         + ")"
