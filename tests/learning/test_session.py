@@ -218,3 +218,43 @@ def test_an_owner_and_an_episode_id_together_are_refused(deployment) -> None:
     ex = Executor(deployment.plans["art"], scripted_factory({}, 1), Conditions())
     with pytest.raises(ValueError, match="not both"):
         session.begin_episode(ex, episode_id=2, owner=Owner())
+
+
+def test_pnpys_bonus_ranges_over_what_an_option_can_still_earn_the_papers_over_the_horizon(deployment) -> None:
+    """The same static tours seen by pnpy's learner and by one with the paper's range: every tried
+    option's bonus is at most the paper's, and smaller where the nets allow fewer rewarded steps
+    than the steps left; the paper's configuration keeps H - h."""
+    from pnpy.museum.study import StudyConfig, learner_of
+    from pnpy.settings import LearnerConfig
+
+    assert learner_of(StudyConfig(out=Path("."), paper=True)).bonus_range == "horizon"
+    assert learner_of(StudyConfig(out=Path("."))).bonus_range == LearnerConfig().bonus_range == "bound"
+    sessions = {
+        rng: LearningSession(deployment, policy="static", seed=3, learner=replace(LearnerConfig(share=0.0), bonus_range=rng))
+        for rng in ("bound", "horizon")
+    }
+    seen: dict[str, list] = {}
+    for rng, session in sessions.items():
+        steps = []
+        for _ in range(3):
+            _, done = run_episode(session, "art", Conditions({"visitorAsked"}))
+            steps += done
+        session.agent.end_episode()
+        seen[rng] = steps
+    keys = [(s.h, s.state) for s in seen["bound"] if s.h < deployment.horizon]
+    assert keys == [(s.h, s.state) for s in seen["horizon"] if s.h < deployment.horizon]  # the same tours
+    smaller = 0
+    for h, state in keys:
+        allowed = deployment.admissible(state)
+        if not allowed:
+            continue
+        s = deployment.encode(state)
+        bound = sessions["bound"].agent.explain(h, s, allowed)
+        horizon = sessions["horizon"].agent.explain(h, s, allowed)
+        for a in allowed:
+            b, hz = bound[a][1], horizon[a][1]
+            assert (b is None) == (hz is None)
+            if b is not None and hz is not None:
+                assert 0.0 < b <= hz + 1e-12
+                smaller += b < hz - 1e-9
+    assert smaller > 0
