@@ -731,6 +731,12 @@ class _Tables(NamedTuple):
         )
 
 
+def transition_calls(plan: Plan, transition: int) -> tuple[tuple[EventKind, str, int, bool], ...]:
+    """The calls firing ``transition`` of ``plan`` makes (`Executor.calls_of`, without an executor:
+    a reader naming the firings of a sub-plan that has ended since)."""
+    return plan.derived("executor", _Tables.of).calls[transition]
+
+
 def failure_handled_places(plan: Plan) -> frozenset[int]:
     """Action places whose failure some transition can take: it consumes the place and calls
     `X.fail` on it, or its guard reads `X.failed` of it (`on_fail:`, failure rules, `X.fail`)."""

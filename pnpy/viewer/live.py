@@ -33,7 +33,16 @@ from collections import deque
 from itertools import repeat
 from typing import Any, Protocol
 
-from pnpy.core.executor import ActionEvent, Executor, SubPlanExecutable, TransitionFired, UnfiredActionEvent, running_executors
+from pnpy.core.executor import (
+    ActionEvent,
+    Executor,
+    SubPlanExecutable,
+    TransitionFired,
+    UnfiredActionEvent,
+    running_executors,
+    transition_calls,
+)
+from pnpy.core.plan import Plan
 from pnpy.core.states import EventKind
 from pnpy.runtime.monitors.events import ActionEngagement, ActionError, RunEnded, RunEvent, RunStarted, to_dict
 from pnpy.runtime.monitors.hub import Monitors
@@ -292,23 +301,23 @@ class LiveFeed:
         kind = type(event)
         if kind is TransitionFired:
             assert isinstance(event, TransitionFired)
-            ex = self._executors.get(event.plan)
-            if ex is None:  # a sub-plan that started and ended between two polls
+            plan = self._plan_of(event.plan)
+            if plan is None:  # not a plan of the run watched
                 return
-            if ex.path == state.plan:
-                tid = ex.plan.transitions[event.transition].id
-                state.fired.append((tid, event.step))
+            if event.plan == state.plan:
+                tr = plan.transitions[event.transition]
+                state.fired.append((tr.id, event.step))
                 if event.chosen_by:
-                    state.apply({"event": "transition_taken", "step": event.step, "plan": event.plan, "transition": tid,
-                                 "label": ex.plan.transitions[event.transition].name, "chosen_by": event.chosen_by})
-            for call, action, place, sub in ex.calls_of(event.transition):  # the action events it made
-                self._apply_action(ex, call, action, place, sub, event.step, now)
+                    state.apply({"event": "transition_taken", "step": event.step, "plan": event.plan, "transition": tr.id,
+                                 "label": tr.name, "chosen_by": event.chosen_by})
+            for call, action, place, sub in transition_calls(plan, event.transition):  # the action events it made
+                self._apply_action(event.plan, plan, call, action, place, sub, event.step, now)
             return
         if kind is ActionEvent:  # one no transition made
             assert isinstance(event, ActionEvent)
-            ex = self._executors.get(event.plan)
-            if ex is not None and 0 <= event.place < len(ex.plan.places):
-                self._apply_action(ex, event.kind, event.action, event.place, event.subplan, event.step, now)
+            plan = self._plan_of(event.plan)
+            if plan is not None and 0 <= event.place < len(plan.places):
+                self._apply_action(event.plan, plan, event.kind, event.action, event.place, event.subplan, event.step, now)
             return
         if isinstance(event, RunEvent):
             if kind is RunStarted:
@@ -322,16 +331,31 @@ class LiveFeed:
             if kind in (RunStarted, RunEnded, ActionEngagement, ActionError):
                 state.apply(to_dict(event))
 
+    def _plan_of(self, path: str) -> Plan | None:
+        """The plan an executor path runs: a running executor's, else found from the root plan's
+        sub-plans by the path's names (a sub-plan that started and ended between two polls, whose
+        executor the feed never saw); None for a path outside the run watched."""
+        ex = self._executors.get(path)
+        if ex is not None:
+            return ex.plan
+        root = self._current
+        if root is None or not path.startswith(root.path + "/"):
+            return None
+        plan: Plan | None = root.plan
+        for name in path[len(root.path) + 1:].split("/"):
+            plan = plan.subplans.get(name) if plan is not None else None
+        return plan
+
     def _apply_action(
-        self, ex: Executor, kind: EventKind, action: str, place: int, subplan: bool, step: int, now: float | None
+        self, path: str, plan: Plan, kind: EventKind, action: str, place: int, subplan: bool, step: int, now: float | None
     ) -> None:
-        """Name one action event a transition of ``ex`` made (one of its calls)."""
+        """Name one action event of the executor at ``path`` (running ``plan``)."""
         found = _KINDS.get(kind)
         if found is None:
             return
         name, status = found
-        self.state.apply({"event": name, "t": self.time_of(step, now), "step": step, "plan": ex.path, "action": action,
-                          "place": ex.plan.places[place].id, "status": status, "subplan": subplan})
+        self.state.apply({"event": name, "t": self.time_of(step, now), "step": step, "plan": path, "action": action,
+                          "place": plan.places[place].id, "status": status, "subplan": subplan})
 
     # -- the executor's snapshot ----------------------------------------------------------------
 

@@ -38,7 +38,8 @@ class _ActionRecorder:
         self.seen.append((event.plan, event.action, event.kind.value))
 
 
-def test_the_page_names_the_action_events_each_fired_transition_made() -> None:
+def _listed_against_recorded(poll_every_step: bool) -> tuple[list[tuple[str, str, str]], list[tuple[str, str, str]]]:
+    """The sub-plan fixture run to its end: (the action events the page lists, the executor's)."""
     plan = load_plan(FIXTURES / "run" / "subplan" / "parent.pnml")
     sink, recorder = LiveSink(), _ActionRecorder()
     feed = LiveFeed(sink, history=200, tail=10_000)
@@ -52,14 +53,26 @@ def test_the_page_names_the_action_events_each_fired_transition_made() -> None:
             break
         hub.end_step()
         clock.tick()
-        feed.poll()
+        if poll_every_step:
+            feed.poll()
     words = {"started": "start", "ended": "end", "interrupted": "interrupt", "resumed": "resume", "failed": "fail"}
     listed = [(e["plan"], *e["text"].rsplit(" ", 1)) for e in reversed(feed.poll()["events"])
               if e["kind"] in ("start", "end", "fail", "interrupt", "resume")]
     named = [(plan_path, action, words[word]) for plan_path, action, word in listed]
-    assert len(recorder.seen) > 6 and any("/" in p for p, _, _ in recorder.seen)
-    assert named == recorder.seen  # sub-plans' actions too, in the executor's order
     runner.monitors.close()
+    return named, recorder.seen
+
+
+def test_the_page_names_the_action_events_each_fired_transition_made() -> None:
+    named, seen = _listed_against_recorded(poll_every_step=True)
+    assert len(seen) > 6 and any("/" in p for p, _, _ in seen)
+    assert named == seen  # sub-plans' actions too, in the executor's order
+
+
+def test_a_sub_plan_that_ran_between_two_polls_is_listed() -> None:
+    named, seen = _listed_against_recorded(poll_every_step=False)  # one poll, after the run
+    assert any("/" in p for p, _, _ in named)  # the sub-plan's executor was never seen running
+    assert named == seen
 
 
 def test_the_page_lists_the_action_events_no_transition_made() -> None:
