@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from pnpy.core.executable import ScriptedExecutable, scripted_factory
-from pnpy.core.executor import ActionEvent, Choice, Executor, PlanEnded, StepStarted, TransitionFired
+from pnpy.core.executor import ActionEvent, Choice, Executor, PlanEnded, StepStarted, TransitionFired, UnfiredActionEvent
 from pnpy.core.plan import Plan
 from pnpy.formats.loader import load_plan
 from pnpy.tools.dryrun import dry_run
@@ -187,6 +187,33 @@ def test_an_action_whose_token_is_taken_without_a_call_is_released() -> None:
     assert obs.actions() == [(1, "start", "timer"), (2, "release", "timer")]
     assert made[0]._done  # it was told to stop (interrupt)
     assert not ex.running
+
+
+class _Unfired:
+    """Reads only the action events no firing names (and the firings themselves)."""
+
+    wants = frozenset({TransitionFired, UnfiredActionEvent})
+
+    def __init__(self) -> None:
+        self.kinds: list[tuple[str, str]] = []
+
+    def on_event(self, event: object) -> None:
+        if isinstance(event, ActionEvent):
+            self.kinds.append((event.kind.value, event.action))
+
+
+def test_a_reader_of_unfired_action_events_gets_a_release_and_a_stop_but_no_firings_calls() -> None:
+    released = _Unfired()
+    ex = Executor(_one_action_plan("timer", "[stop]"), scripted_factory({}, default=99),
+                  type("C", (), {"value": lambda self, a: a == "stop"})(), observers=[released])
+    assert ex.run(5) == "goal"
+    assert released.kinds == [("release", "timer")]  # not the start t0 made
+    stopped, everything = _Unfired(), Recorder()
+    ex = Executor(_one_action_plan("arm"), scripted_factory({}, default=99), observers=[stopped, everything])
+    ex.run(3)
+    ex.stop()
+    assert stopped.kinds == [("interrupt", "arm")]
+    assert everything.actions()[-2:] == [(1, "start", "arm"), (3, "interrupt", "arm")]  # ActionEvent readers: all
 
 
 def test_an_executable_that_cannot_be_made_has_failed() -> None:
