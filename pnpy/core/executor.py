@@ -133,7 +133,7 @@ class UnfiredActionEvent:
     """Not an event but a name for some: in an observer's `wants`, the `ActionEvent`s no fired
     transition names (a release, what the plan's end or a stop ends, an acknowledged failure, an
     error), without the starts and ends each firing makes. A reader of `TransitionFired` names
-    those from `Executor.calls_of` and reads these for the rest (the live viewer does)."""
+    those from `transition_calls` and reads these for the rest (the live viewer does)."""
 
 
 class StepStarted(NamedTuple):
@@ -308,13 +308,6 @@ class Executor:
     @property
     def marking(self) -> list[int]:
         return self.game.marking
-
-    def calls_of(self, transition: int) -> tuple[tuple[EventKind, str, int, bool], ...]:
-        """The calls firing ``transition`` makes, in order, one per place: (kind, action, place,
-        sub-plan?). Each makes the `ActionEvent` of its kind, unless an end, interrupt or resume
-        finds nothing on its place; a reader of `TransitionFired` can name them without reading
-        action events (the live viewer does)."""
-        return self._calls[transition]
 
     def reroute(self) -> None:
         """Read the observers' `wants` again (an observer calls this when its wants change;
@@ -732,8 +725,11 @@ class _Tables(NamedTuple):
 
 
 def transition_calls(plan: Plan, transition: int) -> tuple[tuple[EventKind, str, int, bool], ...]:
-    """The calls firing ``transition`` of ``plan`` makes (`Executor.calls_of`, without an executor:
-    a reader naming the firings of a sub-plan that has ended since)."""
+    """The calls firing ``transition`` of ``plan`` makes, in order, one per place: (kind, action,
+    place, sub-plan?), the table the executor applies. Each makes the `ActionEvent` of its kind,
+    unless an end, interrupt or resume finds nothing on its place; a reader of `TransitionFired`
+    can name them without reading action events, and without the executor (the live viewer does,
+    also for a sub-plan that has ended since)."""
     return plan.derived("executor", _Tables.of).calls[transition]
 
 

@@ -6,12 +6,13 @@ The executor's thread pays for one thing only: appending each event to a bounded
 sinks publish: `ActionEngagement`, `ActionError`), so the hub makes no per-step event for it; on
 `RunStarted` it puts a tap among the executor's observers, which appends the executor's own bare
 `TransitionFired` events (the tap's `wants`: a step in which nothing fires makes no event for
-it, and the action events a transition makes are named from its calls, `Executor.calls_of`, so
+it, and the action events a transition makes are named from its calls, `transition_calls`, so
 the executor makes none for the page) and the rare action events no firing makes
-(`UnfiredActionEvent`: a release, the stop of what runs at the end) to a deque of their own. When a deque is full its oldest
-events are dropped. The feed counts what it missed in steps (``unseen_steps``): when a poll finds the deque
-full, or names only its ``tail``, the root plan's steps before the first event it names and after
-the last one it named before are steps whose events it never named.
+(`UnfiredActionEvent`: a release, the stop of what runs at the end) to a deque of their own.
+When a deque is full its oldest events are dropped. The feed counts what it missed in steps
+(``unseen_steps``): when a poll finds the deque full, or names only its ``tail``, the root plan's
+steps before the first event it names and after the last one it named before are steps whose
+events it never named.
 
 One sink may watch many runs in turn (a museum study runs a tour after another, each on its own
 executor): on each `RunStarted` the sink also appends a `RunMark` (the new executor) to the
@@ -80,7 +81,7 @@ class _Tap:
     __slots__ = ("on_event",)
     wants = frozenset({TransitionFired, UnfiredActionEvent})
     """What the page lists: the fired transitions and, named from each one's calls
-    (`Executor.calls_of`), the action events it made, and the rare action events no transition
+    (`transition_calls`), the action events it made, and the rare action events no transition
     makes (a release, the stop of what still runs at the end); the marking and the running
     actions are read from the executor. One event a step, not three: the executor makes no
     `ActionEvent` for the page at a firing."""
