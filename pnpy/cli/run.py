@@ -83,8 +83,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     from pnpy.runtime.actions.bindings import load_bindings
     from pnpy.runtime.knowledge.kb import KnowledgeBase
     from pnpy.runtime.monitors.console import ConsoleMonitor
-    from pnpy.runtime.monitors.jsonl import JsonlLog
     from pnpy.runtime.monitors.recorder import EpisodeRecorder
+    from pnpy.runtime.monitors.tracelog import TraceLog
     from pnpy.runtime.runner import Runner
 
     if not args.rate > 0:
@@ -113,7 +113,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         sinks.append(ConsoleMonitor(sys.stdout, transitions=args.transitions))
     if args.log:
         try:
-            sinks.append(JsonlLog(args.log))
+            sinks.append(TraceLog(args.log))  # the JSONL log, formatted by a writer process
         except OSError as exc:
             raise _usage(f"--log {args.log}: {exc.strerror}") from None
     store = None

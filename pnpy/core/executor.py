@@ -27,7 +27,7 @@ from operator import methodcaller
 from typing import Any, NamedTuple, Protocol
 
 from pnpy.core.choice_defaults import PlanDefaults
-from pnpy.core.executable import Executable, ExecutableBase, ExecutableFactory, subplan_factory
+from pnpy.core.executable import Executable, ExecutableBase, ExecutableFactory, exit_status_of, subplan_factory
 from pnpy.core.frozen import quick_init
 from pnpy.core.guards import Atom, Const
 from pnpy.core.plan import Plan, PlanTransition
@@ -49,6 +49,9 @@ START, END, INTERRUPT, RESUME, FAIL_CALL, RELEASE, ERROR = (
     EventKind.ERROR,
 )
 FINISHED_STATE, FAILED_STATE, ENDED_STATE = ActionState.FINISHED, ActionState.FAILED, ActionState.ENDED
+TRACE_REPLACED = "\x00replaced"
+"""In the step trace: a running executable a start replaces (its status and reason follow)."""
+_NO_PARAMS: dict[str, Any] = {}
 _CALLERS: dict[str, Callable[[Any], Any]] = {k: methodcaller(k.value) for k in (START, END, INTERRUPT, RESUME, FAIL_CALL)}
 """kind -> the call of that executable method (``start`` -> ``ex.start()``)."""
 UNHANDLED_FAILURE_MODES = ("fail", "wait")
@@ -256,6 +259,7 @@ class Executor:
         observers: Iterable[Observer] = (),
         path: str | None = None,
         unhandled_failure: str | None = None,
+        trace: list[object] | None = None,
     ) -> None:
         self.plan = plan
         self.factory = factory
@@ -289,6 +293,31 @@ class Executor:
         """Per transition: its calls, one per place, in order: (kind, action, place, sub-plan?)."""
         self.failure: tuple[str, str | None] | None = None
         """(action, reason) when the plan ended because of an unhandled action failure."""
+        self.trace = trace
+
+    @property
+    def trace(self) -> list[object] | None:
+        """The step trace (None: not kept): what the executor did, as plain facts appended as
+        they happen (no call per fact, no executable kept), for monitors that read it in bulk,
+        in another process if they like (`pnpy.runtime.monitors.trace`; every entry pickles).
+        Entries, in order:
+
+        - a firing: ``(path, t)``, or ``(path, t, chosen_by)`` when a policy chose it;
+        - then, per call of that transition (`transition_calls`, in order): for a start, the
+          executable's name and its parameters (two entries); for an end, fail, interrupt or
+          resume, its exit status and reason after the call (two entries, `exit_status_of`);
+          ``False`` when the call found or made no executable. Before a start, a running
+          executable it replaces is given as `TRACE_REPLACED`, status, reason;
+        - every `ActionEvent` no firing names and every `PlanEnded`, as made; an end, fail,
+          interrupt or release is followed by the executable's status and reason.
+
+        A sub-plan's executor, made while it is kept, shares it (its firings name its path)."""
+        return self._trace
+
+    @trace.setter
+    def trace(self, trace: list[object] | None) -> None:
+        self._trace = trace
+        self._marks = [(self.path, t) for t in range(len(self.plan.transitions))] if trace is not None else []
 
     # -- public ---------------------------------------------------------------------------
 
@@ -389,7 +418,7 @@ class Executor:
         for place in list(self.running):
             ex = self.running.pop(place)
             self._call(ex, kind, place)
-            self._emit_action(event, ex.name, place)
+            self._emit_action(event, ex.name, place, ex)
         self.suspended.clear()
 
     def stop(self, outcome: str = Outcome.STOPPED) -> None:
@@ -421,10 +450,14 @@ class Executor:
             candidates = self._resolve_conflicts(candidates, chosen)
         game = self.game
         calls = self._calls
+        trace = self._trace
         for t in candidates:
             if not game.is_enabled(t):
                 continue
             game.fire(t)
+            if trace is not None:
+                by = chosen.get(t) if chosen else None
+                trace.append(self._marks[t] if by is None else (self.path, t, by))
             readers = self._routes.fired
             if readers:
                 fired = _new_tuple(TransitionFired, (self.step_count, t, self.path, chosen.get(t)))
@@ -486,7 +519,7 @@ class Executor:
         for place in [p for p in running if marking[p] == 0]:
             ex = running.pop(place)
             self._call(ex, INTERRUPT, place)
-            self._emit_action(RELEASE, ex.name, place)
+            self._emit_action(RELEASE, ex.name, place, ex)
 
     def _check_end(self) -> None:
         """End the plan if a goal or fail place is reached (`step` asks only when a target place
@@ -525,7 +558,7 @@ class Executor:
         self.outcome = FAILED_OUTCOME
         del self.running[place]
         self._call(ex, FAIL_CALL, place)  # acknowledged, as an `X.fail` transition would
-        self._emit_action(FAIL_CALL, ex.name, place)
+        self._emit_action(FAIL_CALL, ex.name, place, ex)
         self.end_all(INTERRUPT)
         self._emit(PlanEnded(self.step_count, self.path, FAIL, FAILED_OUTCOME, *self.failure))
 
@@ -545,29 +578,44 @@ class Executor:
 
     def _apply(self, kind: EventKind, action: str, place: int, sub: bool = False) -> None:
         running = self.running
+        trace = self._trace
         if kind is START:
             old = running.pop(place, None)
             if old is not None:
                 self._call(old, INTERRUPT)
+                if trace is not None:
+                    trace.append(TRACE_REPLACED)
+                    trace.extend(exit_status_of(old))
             if self.suspended:
                 self.suspended.pop(place, None)
             ex = self._create(action, place, sub)
             if ex is None:
+                if trace is not None:
+                    trace.append(False)
                 return
             running[place] = ex
             try:
                 ex.start()
             except Exception as exc:
                 self._raised(ex, START, place, exc)
+            if trace is not None:
+                trace.append(ex.name)
+                trace.append((ex.params or _NO_PARAMS) if isinstance(ex, ExecutableBase) else _NO_PARAMS)
         elif kind is RESUME:
             ex = self.suspended.pop(place, None) or running.get(place)
             if ex is None:
+                if trace is not None:
+                    trace.append(False)
                 return
             running[place] = ex
             self._call(ex, RESUME, place)
+            if trace is not None:
+                trace.extend(exit_status_of(ex))
         else:
             ex = running.pop(place, None)
             if ex is None:
+                if trace is not None:
+                    trace.append(False)
                 return
             if kind is END:  # _call, inlined for the usual call: one per action that ends
                 try:
@@ -578,6 +626,8 @@ class Executor:
                 if kind is INTERRUPT:
                     self.suspended[place] = ex
                 self._call(ex, kind, place)
+            if trace is not None:
+                trace.extend(exit_status_of(ex))
         readers = self._routes.action  # routed at the start of the step
         if readers:
             event = _new_tuple(ActionEvent, (self.step_count, kind, action, place, self.path, sub, None))
@@ -683,7 +733,10 @@ class Executor:
     # -- observers ------------------------------------------------------------------------
 
     def _emit(self, event: ActionEvent | PlanEnded) -> None:
-        """Deliver an action or plan-end event to the observers that read its type."""
+        """Deliver an action or plan-end event to the observers that read its type (and put it
+        in the trace, if one is kept)."""
+        if self._trace is not None:
+            self._trace.append(event)
         routes = self._routed()
         readers = routes.unfired if type(event) is ActionEvent else routes.ended
         if readers:
@@ -694,11 +747,18 @@ class Executor:
         for read in readers:
             read(event)
 
-    def _emit_action(self, kind: EventKind, action: str, place: int) -> None:
+    def _emit_action(self, kind: EventKind, action: str, place: int, ex: Executable) -> None:
+        """An action event no firing names (an end or interrupt by `end_all`, a release, an
+        acknowledged failure) for ``ex``; in the trace, with its status and reason after it."""
         readers = self._routed().unfired
-        if readers:
+        trace = self._trace
+        if readers or trace is not None:
             sub = action in self.plan.subplans
-            self._deliver(readers, ActionEvent(self.step_count, kind, action, place, self.path, subplan=sub))
+            event = ActionEvent(self.step_count, kind, action, place, self.path, subplan=sub)
+            if trace is not None:
+                trace.append(event)
+                trace.extend(exit_status_of(ex))
+            self._deliver(readers, event)
 
 
 class _Tables(NamedTuple):
@@ -781,6 +841,7 @@ class SubPlanExecutable(ExecutableBase):
             parent.strict,
             parent.observers,
             path=f"{parent.path}/{name}",
+            trace=parent.trace,
         )
         self._parent = parent
 

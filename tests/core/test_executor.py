@@ -367,3 +367,23 @@ def test_a_plan_derives_each_fact_once() -> None:
     ex1, ex2 = (Executor(plan, lambda name, place: _FinishesAs(name, True)) for _ in range(2))  # type: ignore[arg-type]
     assert ex1._calls is ex2._calls  # the executor's tables: made once per plan
     assert ex1.run(5) == ex2.run(5) == "goal"
+
+
+def test_the_step_trace_holds_plain_facts_that_pickle() -> None:
+    """Kept only when asked: a firing as (path, transition), then per call the executable's
+    name and parameters (a start) or its status and reason (an end), never the executable."""
+    import pickle
+
+    plan = load_plan(PNML / "sequence.pnml")
+    ex = Executor(plan, scripted_factory({}, default=1))
+    assert ex.trace is None
+    ex.trace = []
+    ex.run(20)
+    assert ex.trace[:-1] == [
+        ("sequence", 0), "greet", {},
+        ("sequence", 1), "finished", None,
+        ("sequence", 2), "goto_door", {},
+        ("sequence", 3), "finished", None,
+    ]
+    assert isinstance(ex.trace[-1], PlanEnded) and ex.trace[-1].result == "goal"
+    assert pickle.loads(pickle.dumps(ex.trace)) == ex.trace

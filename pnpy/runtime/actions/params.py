@@ -187,3 +187,7 @@ class Args(Mapping[str, Any]):
 
     def __repr__(self) -> str:
         return f"Args({self._values!r})"
+
+    def __reduce__(self) -> tuple[type[Args], tuple[dict[str, Any]]]:
+        """Pickled as its values (the step trace carries an action's parameters to a writer)."""
+        return (Args, (self._values,))

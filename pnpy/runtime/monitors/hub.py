@@ -43,7 +43,12 @@ from pnpy.runtime.monitors.events import (
 )
 from pnpy.runtime.monitors.sink import SinkBase
 
-__all__ = ["HUB_EVENTS", "Monitors", "status_of"]
+__all__ = ["HUB_EVENTS", "TRACE_BATCH", "Monitors", "status_of"]
+
+TRACE_BATCH = 4096
+"""Step-trace entries gathered before the hub hands them to the sinks that read the trace: a
+few steps' worth, so the executables they name are soon let go of (kept long, they cost the
+garbage collector more than the calls a hand-over saves)."""
 
 log = logging.getLogger("pnpy.monitors")
 
@@ -82,6 +87,12 @@ class Monitors:
         """Per plan (by id): each transition's touched places, the transitions' ids, the plan."""
         self.wants = frozenset()
         self._wanted: frozenset[type] = frozenset()
+        self._tracers: tuple[Any, ...] = ()
+        self._trace_ours = False
+        self._trace: list[object] | None = None
+        """The executor's step trace while some sink reads it."""
+        self._trace_closed = 0
+        """Its length after the last step's close: more, and the step did something."""
         self._wired = -1
         self._kinds = {
             EventKind.START: self._action_started,
@@ -124,6 +135,9 @@ class Monitors:
         self._wired = len(self.sinks)
         self._step_sinks = tuple(s for s in self.sinks if (w := wants_of(s)) is None or StepDone in w)
         """The sinks `StepDone` goes to: the ones that ask for it (or for everything)."""
+        self._tracers = tuple(s for s in self.sinks if getattr(s, "reads_trace", False))  # optional for a plain sink
+        """The sinks that read the executor's step trace (`Sink.on_trace`)."""
+        self._keep_trace()
         self._want_taken = TransitionTaken in wanted
         if MarkingChanged in wanted and not getattr(self, "_want_marking", True):
             # marking changes were not tracked: start from the markings as they are now
@@ -153,6 +167,44 @@ class Monitors:
             need.add(TransitionFired)
         return frozenset(need)
 
+    def _keep_trace(self) -> None:
+        """Have the executor keep its step trace while some sink reads it (and only then)."""
+        ex = self.executor
+        if ex is None:
+            return
+        if self._tracers:
+            if ex.trace is None:
+                ex.trace = []
+                self._trace_ours = True
+        elif self._trace_ours:
+            ex.trace = None
+            self._trace_ours = False
+        self._trace = ex.trace if self._tracers else None
+
+    @property
+    def trace(self) -> list[object] | None:
+        """The step trace being kept for the sinks that read it (None: none is), while a run
+        is on: a sink appends an event of its own to it to keep it in its place among the
+        step's (the trace log does)."""
+        return self._trace if self._started else None
+
+    def hand_trace(self) -> None:
+        """Give the step trace so far to the sinks that read it, then empty it (done at the end
+        of every step that did something: the executables it names are then let go of at once,
+        not kept for the garbage collector to find)."""
+        trace = self._trace
+        self._trace_closed = 0
+        if not trace:
+            return
+        for sink in self._tracers:
+            try:
+                sink.on_trace(trace)
+            except Exception:
+                if id(sink) not in self._broken:
+                    self._broken.add(id(sink))
+                    log.exception("monitor %r raised on the step trace; it keeps receiving it", sink)
+        trace.clear()
+
     def sink_wants(self, kind: type) -> bool:
         """Whether some sink reads events of type ``kind``."""
         if self._wired != len(self.sinks):
@@ -165,6 +217,7 @@ class Monitors:
         if self not in executor.observers:
             executor.observers.append(self)
         self._reset(executor)
+        self._keep_trace()
 
     def _reset(self, executor: Executor) -> None:
         self._executors = {executor.path: executor}
@@ -179,6 +232,9 @@ class Monitors:
         """Announce the run (`RunStarted`); done by the first step if not called."""
         ex = self._root()
         self._reset(ex)
+        if ex.trace:
+            ex.trace.clear()  # what happened before the run's start is not the run's
+        self._trace_closed = 0
         self._started = True
         self._rewire()  # started: the steps matter only to sinks of marking changes or steps
         if meta:
@@ -219,8 +275,18 @@ class Monitors:
         """Report the step's marking changes and `StepDone` (the run loop calls this).
 
         Nothing after the run ended: `RunEnded` is the last event of a run; nothing at all
-        without sinks."""
-        if not self._started or not (self._want_marking or self._want_step):
+        without sinks. The sinks that read the step trace get the step's entries."""
+        if not self._started:
+            return
+        trace = self._trace
+        if trace is not None and len(trace) > self._trace_closed:
+            # the step did something: close it, (step, clock time); hand over a few steps at a time
+            trace.append((self.executor.step_count, self.clock.now()))  # type: ignore[union-attr]
+            if len(trace) >= TRACE_BATCH:
+                self.hand_trace()
+            else:
+                self._trace_closed = len(trace)
+        if not (self._want_marking or self._want_step):
             return
         if self._want_marking and self._touched_any():
             self._flush()
@@ -233,7 +299,10 @@ class Monitors:
                 self._deliver(done, self._step_sinks)
 
     def close(self) -> None:
-        """Close every sink that has ``close()``."""
+        """Close every sink that has ``close()`` (the sinks that read the trace get the rest of
+        it first)."""
+        if self._tracers:
+            self.hand_trace()
         for sink in self.sinks:
             closer = sink.close if isinstance(sink, SinkBase) else getattr(sink, "close", None)  # optional for a plain sink
             if callable(closer):
@@ -359,6 +428,9 @@ class Monitors:
         root = self._root()
         if ev.plan != root.path:
             return
+        if self._trace is not None:
+            self._trace.append((ev.step, self.clock.now()))
+            self.hand_trace()
         self._flush()
         now = self.clock.now()
         for key in list(self._live):  # paused actions the plan never resumed

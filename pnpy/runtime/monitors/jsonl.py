@@ -27,7 +27,14 @@ from typing import Any, TextIO
 from pnpy.runtime.monitors.events import HUB_EVENTS, RunEnded, RunEvent, StepDone, TransitionTaken, event_name, to_dict
 from pnpy.runtime.monitors.sink import SinkBase
 
-__all__ = ["JsonlLog", "encode_event", "read_jsonl"]
+__all__ = ["JsonlLog", "RawJson", "encode_event", "json_value", "read_jsonl"]
+
+
+class RawJson(str):
+    """JSON text that `encode_event` writes as it is (an action's parameters, encoded once
+    where the live objects are: `pnpy.runtime.monitors.trace`)."""
+
+    __slots__ = ()
 
 
 class JsonlLog(SinkBase):
@@ -126,6 +133,8 @@ def _make_encoder(ev: RunEvent) -> Callable[[Any], str]:
 def _value(v: Any) -> str:
     """JSON text of one value (see `encode_event`)."""
     tv = type(v)
+    if tv is RawJson:
+        return str.__str__(v)
     if tv is str or isinstance(v, str):  # a StrEnum member (a status, a kind): its string
         return encode_basestring(v)
     if v is None:
@@ -155,6 +164,10 @@ def _value(v: Any) -> str:
         return _ENCODE(v)
     except ValueError:  # NaN/inf inside something exotic
         return encode_basestring(repr(v))
+
+
+json_value = _value
+"""JSON text of one value, as the log writes it (dicts of strings and numbers inline)."""
 
 
 def _fallback(obj: Any) -> Any:
