@@ -15,8 +15,11 @@ load on the machine disturbs less; ratios, never asserts -- timings depend on th
 2. py_trees on the equivalent 100-behaviour memory `Sequence`: (a) one behaviour per tick
    (each is RUNNING for one tick, then SUCCESS: the same cadence as the plan), and (b) the whole
    sequence in one tick (100 `Success` behaviours), per tick and per behaviour;
-3. the overhead of the JSONL event log and of the engagement monitor (one sample per step) on
-   the bound-action run (goal: under 30%), and of the live web viewer: its sink attached, its
+3. the overhead of the JSONL event log (as `pnpy run --log` writes it: `TraceLog`, from the
+   executor's step trace, formatted in a writer process whose CPU time is not counted: it is
+   not the robot's loop) and of the engagement monitor (one sample per step, from the step
+   trace) on the bound-action run (goal: under 30%), beside the same two made from the hub's
+   events (`JsonlLog`, `EngagementMonitor(from_trace=False)`), and of the live web viewer: its sink attached, its
    server running and one client (another process) reading its stream (goal: under 10%; the
    server's thread is in this process, so its CPU time is counted too; needs aiohttp). The viewer
    polls at 10 Hz, so its runs are long (20 times the steps, each run spanning many polls, fewer
@@ -47,6 +50,7 @@ from pnpy.core.plan import Plan, PlanBuilder  # noqa: E402
 from pnpy.engagement.base import EngagementSample, ScriptedSource  # noqa: E402
 from pnpy.runtime.actions import Action, Bindings  # noqa: E402
 from pnpy.runtime.monitors import EngagementMonitor, JsonlLog  # noqa: E402
+from pnpy.runtime.monitors.tracelog import TraceLog  # noqa: E402
 from pnpy.runtime.runner import Runner  # noqa: E402
 
 N_ACTIONS = 100
@@ -246,11 +250,17 @@ def main(argv: list[str] | None = None) -> int:
         log_path = Path(tmp) / "bench.jsonl"
         samples = [EngagementSample(k * 0.1, 0.5) for k in range(steps + 2)]
 
-        def log() -> list[Any]:
-            return [JsonlLog(log_path)]
+        def log() -> list[Any]:  # what `pnpy run --log` writes: from the step trace, in a writer process
+            return [TraceLog(log_path)]
 
-        def engagement() -> list[Any]:
+        def hub_log() -> list[Any]:
+            return [JsonlLog(Path(tmp) / "hub.jsonl")]
+
+        def engagement() -> list[Any]:  # from the step trace (the default)
             return [EngagementMonitor(ScriptedSource(samples))]
+
+        def hub_engagement() -> list[Any]:
+            return [EngagementMonitor(ScriptedSource(samples), from_trace=False)]
 
         def both() -> list[Any]:
             return log() + engagement()
@@ -262,12 +272,16 @@ def main(argv: list[str] | None = None) -> int:
             "bound+eng": lambda: bound_step(seq, steps, engagement),
             "bound+both": lambda: bound_step(seq, steps, both),
             "bound+raw": lambda: bound_step(seq, steps, raw=True),
+            "bound+hub log": lambda: bound_step(seq, steps, hub_log),
+            "bound+hub eng": lambda: bound_step(seq, steps, hub_engagement),
             "hold core": lambda: core_step(hold, steps, duration=10**9),
             "hold": lambda: bound_step(hold, steps, impl=Hold),
             "hold+log": lambda: bound_step(hold, steps, log, Hold),
             "hold+eng": lambda: bound_step(hold, steps, engagement, Hold),
             "hold+both": lambda: bound_step(hold, steps, both, Hold),
             "hold+raw": lambda: bound_step(hold, steps, impl=Hold, raw=True),
+            "hold+hub log": lambda: bound_step(hold, steps, hub_log, Hold),
+            "hold+hub eng": lambda: bound_step(hold, steps, hub_engagement, Hold),
         }
         view_cases: dict[str, Callable[[], float]] = {}
         try:
@@ -316,7 +330,10 @@ def main(argv: list[str] | None = None) -> int:
     for title, base in ((f"worst case: an action ends and one starts every step ({lines_seq:.1f} log lines/step)", "bound"),
                         ("steady: one action running, nothing fires (0 log lines/step)", "hold")):
         print(title)
-        for label, key in (("JSONL event log", "+log"), ("engagement monitor, 1 sample/step", "+eng"), ("both", "+both"),
+        for label, key in (("JSONL event log (pnpy run --log: TraceLog)", "+log"),
+                           ("engagement monitor, 1 sample/step", "+eng"), ("both", "+both"),
+                           ("  for reference: the log from the hub's events (JsonlLog)", "+hub log"),
+                           ("  for reference: engagement from the hub's events", "+hub eng"),
                            ("floor: a do-nothing observer of the executor's events", "+raw")):
             value = r[base + key]
             print(f"  {label:54} {value * us:>9.2f} us/step  {100 * (value / r[base] - 1):+6.1f}%")

@@ -14,8 +14,7 @@ whose ``for_subplan`` the executor calls to make the factory of a sub-plan.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
-from types import MappingProxyType
+from collections.abc import Callable, Iterator, Mapping
 from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 from pnpy.core.states import ActionState
@@ -67,7 +66,31 @@ class Executable(Protocol):
         ...
 
 
-_NO_PARAMS: Mapping[str, Any] = MappingProxyType({})
+class _NoParams(Mapping[str, Any]):
+    """The parameters of an executable that has none: empty, read-only, and pickled as the one
+    instance (the executor's step trace carries parameters to other processes)."""
+
+    __slots__ = ()
+
+    def __getitem__(self, key: str) -> Any:
+        raise KeyError(key)
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(())
+
+    def __len__(self) -> int:
+        return 0
+
+    def __repr__(self) -> str:
+        return "{}"
+
+    def __reduce__(self) -> str:
+        return "NO_PARAMS"
+
+
+NO_PARAMS: Mapping[str, Any] = _NoParams()
+"""The parameters of an executable that has none."""
+_NO_PARAMS = NO_PARAMS
 
 
 class ExecutableBase:

@@ -27,7 +27,7 @@ from operator import methodcaller
 from typing import Any, NamedTuple, Protocol
 
 from pnpy.core.choice_defaults import PlanDefaults
-from pnpy.core.executable import Executable, ExecutableBase, ExecutableFactory, exit_status_of, subplan_factory
+from pnpy.core.executable import NO_PARAMS, Executable, ExecutableBase, ExecutableFactory, exit_status_of, subplan_factory
 from pnpy.core.frozen import quick_init
 from pnpy.core.guards import Atom, Const
 from pnpy.core.plan import Plan, PlanTransition
@@ -51,7 +51,6 @@ START, END, INTERRUPT, RESUME, FAIL_CALL, RELEASE, ERROR = (
 FINISHED_STATE, FAILED_STATE, ENDED_STATE = ActionState.FINISHED, ActionState.FAILED, ActionState.ENDED
 TRACE_REPLACED = "\x00replaced"
 """In the step trace: a running executable a start replaces (its status and reason follow)."""
-_NO_PARAMS: dict[str, Any] = {}
 _CALLERS: dict[str, Callable[[Any], Any]] = {k: methodcaller(k.value) for k in (START, END, INTERRUPT, RESUME, FAIL_CALL)}
 """kind -> the call of that executable method (``start`` -> ``ex.start()``)."""
 UNHANDLED_FAILURE_MODES = ("fail", "wait")
@@ -600,7 +599,7 @@ class Executor:
                 self._raised(ex, START, place, exc)
             if trace is not None:
                 trace.append(ex.name)
-                trace.append((ex.params or _NO_PARAMS) if isinstance(ex, ExecutableBase) else _NO_PARAMS)
+                trace.append(ex.params if isinstance(ex, ExecutableBase) else NO_PARAMS)
         elif kind is RESUME:
             ex = self.suspended.pop(place, None) or running.get(place)
             if ex is None:

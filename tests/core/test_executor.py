@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from pnpy.core.executable import ScriptedExecutable, scripted_factory
+from pnpy.core.executable import NO_PARAMS, ScriptedExecutable, scripted_factory
 from pnpy.core.executor import ActionEvent, Choice, Executor, PlanEnded, StepStarted, TransitionFired, UnfiredActionEvent
 from pnpy.core.plan import Plan
 from pnpy.formats.loader import load_plan
@@ -380,9 +380,9 @@ def test_the_step_trace_holds_plain_facts_that_pickle() -> None:
     ex.trace = []
     ex.run(20)
     assert ex.trace[:-1] == [
-        ("sequence", 0), "greet", {},
+        ("sequence", 0), "greet", NO_PARAMS,
         ("sequence", 1), "finished", None,
-        ("sequence", 2), "goto_door", {},
+        ("sequence", 2), "goto_door", NO_PARAMS,
         ("sequence", 3), "finished", None,
     ]
     assert isinstance(ex.trace[-1], PlanEnded) and ex.trace[-1].result == "goal"

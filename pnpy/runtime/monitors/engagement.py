@@ -27,8 +27,11 @@ from dataclasses import dataclass
 from typing import Any
 
 from pnpy.core.clock import Clock
+from pnpy.core.executor import TRACE_REPLACED, ActionEvent, Executor, PlanEnded, transition_calls
 from pnpy.core.frozen import quick_init
 from pnpy.core.levels import HIGH, LOW, MEDIUM, level_of
+from pnpy.core.plan import Plan
+from pnpy.core.states import EventKind
 from pnpy.engagement.base import EngagementSample, EngagementSource
 from pnpy.runtime.monitors.events import (
     ActionEnded,
@@ -37,6 +40,7 @@ from pnpy.runtime.monitors.events import (
     ActionResumed,
     ActionStarted,
     RunEnded,
+    RunEvent,
     RunStarted,
     StepDone,
 )
@@ -71,14 +75,27 @@ class EngagementRecord:
         )
 
 
-class _Segment:
-    __slots__ = ("plan", "action", "place", "start", "total", "count", "unknown")
+Segment = list[Any]
+"""An action being measured, as a list (made and updated on every step an action changes, so
+kept to the cheapest object): [plan, action, place, start, total, count, unknown], then, once
+closed, [..., ended, status]: a record not made yet (`_record`)."""
+_PLAN, _ACTION, _PLACE, _START_T, _TOTAL, _COUNT, _UNKNOWN, _ENDED, _STATUS = range(9)
 
-    def __init__(self, plan: str, action: str, place: str, start: float) -> None:
-        self.plan, self.action, self.place, self.start = plan, action, place, start
-        self.total = 0.0
-        self.count = 0
-        self.unknown = 0
+
+def _segment(plan: str, action: str, place: str, start: float) -> Segment:
+    return [plan, action, place, start, 0.0, 0, 0]
+
+
+def _record(seg: Segment) -> EngagementRecord:
+    """The record of a closed segment."""
+    count = seg[_COUNT]
+    mean = seg[_TOTAL] / count if count else None
+    if mean is not None:
+        mean = min(1.0, max(0.0, mean))  # float rounding of a sum of values in [0, 1]
+    return EngagementRecord(
+        seg[_PLAN], seg[_ACTION], seg[_PLACE], seg[_START_T], seg[_ENDED], mean, count, seg[_UNKNOWN], level_of(mean),
+        seg[_STATUS],
+    )
 
 
 class EngagementMonitor(SinkBase):
@@ -91,19 +108,26 @@ class EngagementMonitor(SinkBase):
         publish: bool = True,
         history: int = 10_000,
         poll_each_step: bool = True,
+        from_trace: bool = True,
     ) -> None:
         """``poll_each_step=False`` polls only at action starts and ends: the records are the
         same (every sample is given by its own time, and an action's end polls before it
         closes), but ``current()`` and the sample taps then see samples only at those moments;
-        a simulator with samples known in advance saves a poll and a `StepDone` a step."""
+        a simulator with samples known in advance saves a poll and a `StepDone` a step.
+
+        ``from_trace`` (default): under a hub watching an executor, read the actions' starts
+        and ends from the executor's step trace at the end of each step (`Sink.on_trace`), not
+        from the hub's action events, which then need not be made: the same records at a
+        fraction of the cost. False: read the hub's events (any hub event source)."""
         self.source = source
         self.clock = clock
         self.publish = publish
         self.history = history
-        self.records: deque[EngagementRecord] = deque(maxlen=history)
-        """This run's completed records, in the order the actions ended (the latest ``history``)."""
-        self.last: EngagementRecord | None = None
-        self._open: dict[tuple[str, str], _Segment] = {}
+        self._records: deque[EngagementRecord] = deque(maxlen=history)
+        self._closed: list[Segment] = []
+        """Closed segments whose records nobody asked for yet (made on `records`, `last`)."""
+        self._last: EngagementRecord | None = None
+        self._open: dict[tuple[str, str], Segment] = {}
         self._hub: Any = None
         self._listeners: list[Callable[[EngagementRecord], None]] = []
         self.sample_taps: list[Callable[[list[EngagementSample]], object]] = []
@@ -120,15 +144,45 @@ class EngagementMonitor(SinkBase):
             RunStarted: self._on_run_started,
             RunEnded: self._on_run_ended,
         }
-        if not poll_each_step:
+        if not poll_each_step or from_trace:
             del self._handlers[StepDone]
+        if from_trace:
+            for kind in (ActionStarted, ActionResumed, ActionEnded, ActionInterrupted):
+                del self._handlers[kind]  # read from the trace; the hub's copies (made for others) ignored
         self.wants = frozenset(self._handlers)
+        self.reads_trace = from_trace
+        self.trace_every_step = from_trace
+        """Under a hub: the trace at the end of every step (a record is complete when its step
+        ends; with ``poll_each_step``, a poll each step)."""
+        self.poll_each_step = poll_each_step
+        self._reader = _TraceReader(self) if from_trace else None
 
     def bind(self, hub: Any) -> None:
         """Called by the `Monitors` hub: use its clock, publish through it."""
         self._hub = hub
         if self.clock is None:
             self.clock = hub.clock
+
+    @property
+    def records(self) -> deque[EngagementRecord]:
+        """This run's completed records, in the order the actions ended (the latest ``history``)."""
+        if self._closed:
+            self._make_records()
+        return self._records
+
+    @property
+    def last(self) -> EngagementRecord | None:
+        """The latest completed record (None: none yet in this run)."""
+        if self._closed:
+            self._make_records()
+        return self._last
+
+    def _make_records(self) -> None:
+        closed, self._closed = self._closed, []
+        records = self._records
+        for seg in closed[-self.history :]:
+            records.append(_record(seg))
+        self._last = records[-1] if records else None
 
     def subscribe(self, listener: Callable[[EngagementRecord], None]) -> None:
         """Call ``listener(record)`` each time an action's record completes."""
@@ -147,7 +201,7 @@ class EngagementMonitor(SinkBase):
     def _on_open(self, ev: ActionStarted | ActionResumed) -> None:
         if not ev.subplan:
             self._poll(ev.t)
-            self._open[(ev.plan, ev.place)] = _Segment(ev.plan, ev.action, ev.place, ev.t)
+            self._open[(ev.plan, ev.place)] = _segment(ev.plan, ev.action, ev.place, ev.t)
 
     def _on_close(self, ev: ActionEnded | ActionInterrupted) -> None:
         if not ev.subplan:
@@ -155,10 +209,18 @@ class EngagementMonitor(SinkBase):
             status = ev.status if isinstance(ev, ActionEnded) else "interrupted"
             self._close((ev.plan, ev.place), ev.t, status)
 
+    def on_trace(self, entries: list[object]) -> None:
+        """The step trace of the step that ended (see `from_trace`)."""
+        if self._reader is not None and self.clock is not None:
+            self._reader.read(entries, self.clock.now())
+
     def _on_run_started(self, ev: RunStarted) -> None:
+        if self._reader is not None:
+            self._reader.start(self._hub.executor if self._hub is not None else None)
         self._open.clear()
-        self.records = deque(maxlen=self.history)
-        self.last = None
+        self._records = deque(maxlen=self.history)
+        self._closed = []
+        self._last = None
         self._poll(ev.t, keep=False)
 
     def _on_run_ended(self, ev: RunEnded) -> None:
@@ -188,39 +250,47 @@ class EngagementMonitor(SinkBase):
     def _distribute(self, samples: list[EngagementSample]) -> None:
         segments = list(self._open.values())
         for s in samples:
+            t, value = s.t, s.value
             for seg in segments:
-                if s.t < seg.start:
+                if t < seg[_START_T]:
                     continue
-                if s.value is None:
-                    seg.unknown += 1
+                if value is None:
+                    seg[_UNKNOWN] += 1
                 else:
-                    seg.total += s.value
-                    seg.count += 1
+                    seg[_TOTAL] += value
+                    seg[_COUNT] += 1
 
     def _close(self, key: tuple[str, str], now: float, status: str) -> None:
         seg = self._open.pop(key, None)
         if seg is None:
             return
-        mean = seg.total / seg.count if seg.count else None
-        if mean is not None:
-            mean = min(1.0, max(0.0, mean))  # float rounding of a sum of values in [0, 1]
-        record = EngagementRecord(
-            seg.plan, seg.action, seg.place, seg.start, now, mean, seg.count, seg.unknown, level_of(mean), status
-        )
-        self.records.append(record)
-        self.last = record
+        seg.append(now)
+        seg.append(status)
+        hub = self._hub
+        if not self._listeners and not (self.publish and hub is not None and len(hub.sinks) > 1):
+            # nobody waits for it: the record is made when asked for (`records`, `last`)
+            closed = self._closed
+            closed.append(seg)
+            if len(closed) > 2 * self.history:
+                del closed[: -self.history]
+            return
+        if self._closed:
+            self._make_records()
+        record = _record(seg)
+        self._records.append(record)
+        self._last = record
         for listener in self._listeners:
             listener(record)
-        if self.publish and self._hub is not None:
-            self._hub.publish(record.event(now))
+        if self.publish and hub is not None:
+            hub.publish(record.event(now))
 
     # -- direct use -----------------------------------------------------------------------------
 
     def current(self, action: str) -> float | None:
         """Running mean of a running action so far (None: not running or no samples yet)."""
         for seg in self._open.values():
-            if seg.action == action and seg.count:
-                return seg.total / seg.count
+            if seg[_ACTION] == action and seg[_COUNT]:
+                return float(seg[_TOTAL] / seg[_COUNT])
         return None
 
     def write_records(self, store: Any, episode_id: int) -> int:
@@ -234,3 +304,118 @@ class EngagementMonitor(SinkBase):
             self.source.close()
         except Exception:
             log.exception("engagement source %r raised while closing", self.source)
+
+
+_WITH_STATUS = frozenset({EventKind.END, EventKind.FAIL, EventKind.INTERRUPT, EventKind.RELEASE})
+"""Unfired action events the trace follows with the executable's status and reason."""
+_SPECIAL = frozenset({ActionEvent, PlanEnded})
+_END, _FAIL, _INTERRUPT, _RESUME, _RELEASE, _START = (
+    EventKind.END, EventKind.FAIL, EventKind.INTERRUPT, EventKind.RESUME, EventKind.RELEASE, EventKind.START,
+)
+
+
+class _TraceReader:
+    """The monitor's side of the step trace: which actions started, ended, were interrupted or
+    resumed in a step, as the hub's action events would have said (docs/monitors.md)."""
+
+    def __init__(self, monitor: EngagementMonitor) -> None:
+        self.monitor = monitor
+        self.root = ""
+        self._plans: dict[str, Plan] = {}
+        self._calls: dict[tuple[str, int], tuple[tuple[str, str, tuple[str, str], bool], ...]] = {}
+        """(path, transition) -> its calls as (kind, action, (path, place id), sub-plan?)."""
+        self._released: dict[tuple[str, str], object] = {}
+        """Released actions' status (the hub keeps them until the run ends or they are replaced)."""
+
+    def start(self, executor: Executor | None) -> None:
+        self._plans = {executor.path: executor.plan} if executor is not None else {}
+        self.root = executor.path if executor is not None else ""
+        self._released.clear()
+
+    def _calls_of(self, path: str, t: int) -> tuple[tuple[str, str, tuple[str, str], bool], ...]:
+        """A transition's calls as (kind, action, (path, place id), sub-plan?), kept per firing."""
+        plan = self._plans.get(path)
+        if plan is None:
+            return ()
+        ids = plan.places
+        calls = self._calls[(path, t)] = tuple(
+            (kind, action, (path, ids[place].id), sub) for kind, action, place, sub in transition_calls(plan, t)
+        )
+        return calls
+
+    def read(self, entries: list[object], now: float) -> None:
+        monitor = self.monitor
+        if not entries and not monitor.poll_each_step:
+            return
+        monitor._poll(now)  # once: every change below is at this time
+        opened, cache = monitor._open, self._calls
+        pending: deque[tuple[str, tuple[str, str, tuple[str, str], bool]]] = deque()
+        replaced: object = None
+        i, n = 0, len(entries)
+        while i < n:
+            e = entries[i]
+            i += 1
+            te = type(e)
+            if te is tuple:
+                path = e[0]  # type: ignore[index]
+                if type(path) is not int:  # a firing (else the step's close)
+                    calls = cache.get((path, e[1]))  # type: ignore[index]
+                    if calls is None:
+                        calls = self._calls_of(path, e[1])  # type: ignore[index]
+                    if calls:
+                        pending.extend([(path, c) for c in calls])
+            elif te in _SPECIAL or not pending or isinstance(e, RunEvent):
+                if te is ActionEvent:
+                    facts = None
+                    if e.kind in _WITH_STATUS:  # type: ignore[attr-defined]
+                        facts, i = entries[i : i + 2], i + 2
+                    self._unfired(e, facts, now)  # type: ignore[arg-type]
+                elif te is PlanEnded:
+                    self._plan_ended(e, now)  # type: ignore[arg-type]
+            elif te is str and e == TRACE_REPLACED:  # a replaced executable's status, for the next start
+                replaced, i = entries[i], i + 2
+            else:  # the facts of the next call
+                path, (kind, action, key, sub) = pending.popleft()
+                if e is False:
+                    continue
+                i += 1  # the second fact: parameters (a start) or reason
+                if kind is _START:
+                    if key in opened or key in self._released:  # the hub's "replaced"
+                        status = self._released.pop(key, None)
+                        monitor._close(key, now, replaced if replaced is not None else status)  # type: ignore[arg-type]
+                    replaced = None
+                    if sub:
+                        parent = self._plans.get(path)
+                        if parent is not None and action in parent.subplans:
+                            self._plans[f"{path}/{action}"] = parent.subplans[action]
+                    else:
+                        opened[key] = [path, action, key[1], now, 0.0, 0, 0]  # _segment, inlined
+                elif sub:
+                    continue
+                elif kind is _END or kind is _FAIL:
+                    monitor._close(key, now, e)  # type: ignore[arg-type]
+                elif kind is _INTERRUPT:
+                    monitor._close(key, now, "interrupted")
+                elif kind is _RESUME:
+                    opened[key] = [path, action, key[1], now, 0.0, 0, 0]
+
+    def _plan_ended(self, ev: PlanEnded, now: float) -> None:
+        if ev.plan == self.root:
+            for key, status in list(self._released.items()):  # the hub's "run ended" for them
+                self.monitor._close(key, now, status)  # type: ignore[arg-type]
+            self._released.clear()
+
+    def _unfired(self, ev: ActionEvent, facts: list[object] | None, now: float) -> None:
+        if ev.subplan or ev.plan not in self._plans:
+            return
+        places = self._plans[ev.plan].places
+        place_id = places[ev.place].id if 0 <= ev.place < len(places) else str(ev.place)
+        key, monitor = (ev.plan, place_id), self.monitor
+        if ev.kind == _END or ev.kind == _FAIL:
+            self._released.pop(key, None)
+            if facts is not None:
+                monitor._close(key, now, facts[0])  # type: ignore[arg-type]
+        elif ev.kind == _INTERRUPT:
+            monitor._close(key, now, "interrupted")
+        elif ev.kind == _RELEASE and facts is not None and key in monitor._open:
+            self._released[key] = facts[0]

@@ -88,6 +88,7 @@ class Monitors:
         self.wants = frozenset()
         self._wanted: frozenset[type] = frozenset()
         self._tracers: tuple[Any, ...] = ()
+        self._every_step = False
         self._trace_ours = False
         self._trace: list[object] | None = None
         """The executor's step trace while some sink reads it."""
@@ -135,8 +136,12 @@ class Monitors:
         self._wired = len(self.sinks)
         self._step_sinks = tuple(s for s in self.sinks if (w := wants_of(s)) is None or StepDone in w)
         """The sinks `StepDone` goes to: the ones that ask for it (or for everything)."""
-        self._tracers = tuple(s for s in self.sinks if getattr(s, "reads_trace", False))  # optional for a plain sink
-        """The sinks that read the executor's step trace (`Sink.on_trace`)."""
+        tracers = [s for s in self.sinks if getattr(s, "reads_trace", False)]  # optional for a plain sink
+        every = [s for s in tracers if getattr(s, "trace_every_step", False)]
+        self._tracers = tuple([s for s in tracers if s not in every] + every)
+        """The sinks that read the executor's step trace (`Sink.on_trace`): those that read it
+        each step last."""
+        self._every_step = bool(every)
         self._keep_trace()
         self._want_taken = TransitionTaken in wanted
         if MarkingChanged in wanted and not getattr(self, "_want_marking", True):
@@ -189,21 +194,27 @@ class Monitors:
         return self._trace if self._started else None
 
     def hand_trace(self) -> None:
-        """Give the step trace so far to the sinks that read it, then empty it (done at the end
-        of every step that did something: the executables it names are then let go of at once,
-        not kept for the garbage collector to find)."""
+        """Give the step trace so far to the sinks that read it, then empty it (every
+        `TRACE_BATCH` entries, at every step's end while a sink reads it each step, at the run's
+        end and on close). The sinks that only read it go first, then those that read it each
+        step (they may publish events: an event published meanwhile goes to the sinks directly,
+        after the trace it follows)."""
         trace = self._trace
         self._trace_closed = 0
-        if not trace:
+        if trace is None or (not trace and not self._every_step):
             return
-        for sink in self._tracers:
-            try:
-                sink.on_trace(trace)
-            except Exception:
-                if id(sink) not in self._broken:
-                    self._broken.add(id(sink))
-                    log.exception("monitor %r raised on the step trace; it keeps receiving it", sink)
-        trace.clear()
+        self._trace = None  # `trace` is None while it is handed over
+        try:
+            for sink in self._tracers:
+                try:
+                    sink.on_trace(trace)
+                except Exception:
+                    if id(sink) not in self._broken:
+                        self._broken.add(id(sink))
+                        log.exception("monitor %r raised on the step trace; it keeps receiving it", sink)
+        finally:
+            trace.clear()
+            self._trace = trace
 
     def sink_wants(self, kind: type) -> bool:
         """Whether some sink reads events of type ``kind``."""
@@ -278,18 +289,19 @@ class Monitors:
         without sinks. The sinks that read the step trace get the step's entries."""
         if not self._started:
             return
-        trace = self._trace
-        if trace is not None and len(trace) > self._trace_closed:
-            # the step did something: close it, (step, clock time); hand over a few steps at a time
-            trace.append((self.executor.step_count, self.clock.now()))  # type: ignore[union-attr]
-            if len(trace) >= TRACE_BATCH:
-                self.hand_trace()
-            else:
-                self._trace_closed = len(trace)
-        if not (self._want_marking or self._want_step):
-            return
         if self._want_marking and self._touched_any():
             self._flush()
+        trace = self._trace
+        if trace is not None:
+            if len(trace) > self._trace_closed:
+                # the step did something: close it, (step, clock time); hand over a few steps at a time
+                trace.append((self.executor.step_count, self.clock.now()))  # type: ignore[union-attr]
+                if self._every_step or len(trace) >= TRACE_BATCH:
+                    self.hand_trace()
+                else:
+                    self._trace_closed = len(trace)
+            elif self._every_step:
+                self.hand_trace()
         if self._want_step:
             running = self._root().running
             done = StepDone(self.clock.now(), self.step, tuple([e.name for e in running.values()]) if running else ())
@@ -428,13 +440,13 @@ class Monitors:
         root = self._root()
         if ev.plan != root.path:
             return
-        if self._trace is not None:
-            self._trace.append((ev.step, self.clock.now()))
-            self.hand_trace()
         self._flush()
         now = self.clock.now()
         for key in list(self._live):  # paused actions the plan never resumed
             self._ended(key, self._live.pop(key), now, ev.step, "run ended")
+        if self._trace is not None:
+            self._trace.append((ev.step, now))
+            self.hand_trace()
         self.publish(RunEnded(now, ev.step, ev.plan, ev.result, ev.outcome))
         self._started = False
         self._rewire()  # the next run starts at its first step again

@@ -36,6 +36,7 @@ from pnpy.runtime.monitors.events import (
     ActionResumed,
     ActionStarted,
     MarkingChanged,
+    RunEnded,
     RunEvent,
     RunStarted,
     TransitionTaken,
@@ -174,8 +175,13 @@ class TraceTranslator:
                 held = self._held
             elif te is Shapes:
                 self._shapes = e.shapes  # type: ignore[attr-defined]
-            elif te is RunStarted and not held:
-                self._start(e)  # type: ignore[arg-type]
+            elif te is RunStarted or te is RunEnded:  # between runs: what was held first
+                if held:
+                    self._held = []
+                    yield from self._replay(held)
+                    held = self._held
+                if te is RunStarted:
+                    self._start(e)  # type: ignore[arg-type]
                 yield e  # type: ignore[misc]
             else:
                 held.append(e)
