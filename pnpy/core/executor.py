@@ -626,7 +626,7 @@ class Executor:
                     self.suspended[place] = ex
                 self._call(ex, kind, place)
             if trace is not None:
-                trace.extend(exit_status_of(ex))
+                trace.extend(ex.exit_status() if isinstance(ex, ExecutableBase) else exit_status_of(ex))
         readers = self._routes.action  # routed at the start of the step
         if readers:
             event = _new_tuple(ActionEvent, (self.step_count, kind, action, place, self.path, sub, None))

@@ -46,9 +46,8 @@ from pnpy.runtime.monitors.sink import SinkBase
 __all__ = ["HUB_EVENTS", "TRACE_BATCH", "Monitors", "status_of"]
 
 TRACE_BATCH = 4096
-"""Step-trace entries gathered before the hub hands them to the sinks that read the trace: a
-few steps' worth, so the executables they name are soon let go of (kept long, they cost the
-garbage collector more than the calls a hand-over saves)."""
+"""Step-trace entries gathered before the hub hands them to the sinks that read the trace (the
+trace holds plain facts, no executable: a long batch keeps nothing alive that would not be)."""
 
 log = logging.getLogger("pnpy.monitors")
 
@@ -293,13 +292,14 @@ class Monitors:
             self._flush()
         trace = self._trace
         if trace is not None:
-            if len(trace) > self._trace_closed:
+            n = len(trace)
+            if n > self._trace_closed:
                 # the step did something: close it, (step, clock time); hand over a few steps at a time
                 trace.append((self.executor.step_count, self.clock.now()))  # type: ignore[union-attr]
-                if self._every_step or len(trace) >= TRACE_BATCH:
+                if n >= TRACE_BATCH or self._every_step:
                     self.hand_trace()
                 else:
-                    self._trace_closed = len(trace)
+                    self._trace_closed = n + 1
             elif self._every_step:
                 self.hand_trace()
         if self._want_step:
