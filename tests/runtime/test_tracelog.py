@@ -132,3 +132,28 @@ def test_action_parameters_travel_in_a_pickle() -> None:
     args = Args({"exhibit": 3, "words": ("a", "b")})
     again = pickle.loads(pickle.dumps(args))
     assert dict(again) == {"exhibit": 3, "words": ("a", "b")} and again.exhibit == 3
+
+
+def test_the_writer_process_says_nothing_on_a_good_run(tmp_path: Path) -> None:
+    """A run in a process of its own: its log complete, nothing on standard error (the writer
+    inherits it)."""
+    import subprocess
+    import sys
+
+    from tests.helpers import ROOT
+
+    log = tmp_path / "run.jsonl"
+    program = (
+        "from pnpy.core.clock import VirtualClock\n"
+        "from pnpy.core.executable import scripted_factory\n"
+        "from pnpy.formats.loader import load_plan\n"
+        "from pnpy.runtime.monitors import TraceLog\n"
+        "from pnpy.runtime.runner import Runner\n"
+        f"r = Runner(load_plan({str(FIXTURES / 'run' / 'tour.pnml')!r}), scripted_factory({{}}, 2), VirtualClock(dt=0.1),"
+        f" [TraceLog({str(log)!r})])\n"
+        "r.run(max_steps=200)\n"
+        "r.monitors.close()\n"
+    )
+    done = subprocess.run([sys.executable, "-c", program], capture_output=True, text=True, cwd=ROOT, timeout=120)
+    assert done.returncode == 0 and done.stderr == ""
+    assert read_jsonl(log)[-1]["event"] == "run_ended"

@@ -15,14 +15,13 @@ hub's cost). If the writer process dies, the log goes on in the run's process fr
 batch (a warning says so). Something a pickle cannot carry (an action parameter, a value in a
 run's meta) is written as its JSON text, made in the run's process.
 
-Run as ``python -m pnpy.runtime.monitors.tracelog [--taken]``, it is that writer: batches on
-standard input (an 8-byte length, then the pickle), lines on standard output.
+The writer is ``python -m pnpy.runtime.monitors.tracewriter [--taken]``: batches on standard
+input (an 8-byte length, then the pickle), lines on standard output.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import io
 import logging
 import os
 import pickle
@@ -60,7 +59,8 @@ TRACED: frozenset[type] = frozenset(
 )
 """The hub's events a trace log makes from the trace itself (it ignores the hub's copies)."""
 
-_HEAD = struct.Struct("<Q")
+HEAD = struct.Struct("<Q")
+"""A batch's length, before the batch."""
 BATCH_ITEMS = 8192
 """Trace entries sent to the writer at a time (and at each run's end)."""
 SEND_SECONDS = 1.0
@@ -177,20 +177,20 @@ class _InlineWriter(_Writer):
             pass
 
     def write(self, batch: list[object]) -> None:
-        self._out.write(_lines(self._translator.feed(batch)))
+        self._out.write(lines(self._translator.feed(batch)))
         self._out.flush()
 
     def close(self) -> None:
-        self._out.write(_lines(self._translator.end()))
+        self._out.write(lines(self._translator.end()))
         self._out.flush()
 
 
 class _ProcessWriter(_Writer):
-    """Formats in a writer process (``python -m pnpy.runtime.monitors.tracelog``)."""
+    """Formats in a writer process (``python -m pnpy.runtime.monitors.tracewriter``)."""
 
     def __init__(self, out: IO[str], taken: bool) -> None:
         out.flush()
-        args = [sys.executable, "-m", "pnpy.runtime.monitors.tracelog"] + (["--taken"] if taken else [])
+        args = [sys.executable, "-m", "pnpy.runtime.monitors.tracewriter"] + (["--taken"] if taken else [])
         env = dict(os.environ)  # the writer imports the same pnpy as this process
         home = str(Path(__file__).resolve().parents[3])
         env["PYTHONPATH"] = os.pathsep.join(p for p in (home, env.get("PYTHONPATH", "")) if p)
@@ -203,7 +203,7 @@ class _ProcessWriter(_Writer):
         except Exception:  # something a pickle cannot carry: as its JSON text
             data = pickle.dumps([_picklable(e) for e in batch], pickle.HIGHEST_PROTOCOL)
         try:
-            self._pipe.write(_HEAD.pack(len(data)))
+            self._pipe.write(HEAD.pack(len(data)))
             self._pipe.write(data)
             self._pipe.flush()
         except (BrokenPipeError, ValueError) as exc:
@@ -249,32 +249,6 @@ def _pickles(value: object) -> bool:
         return False
 
 
-def _lines(events: Iterable[object]) -> str:
+def lines(events: Iterable[object]) -> str:
+    """The JSON lines of ``events``, as one text."""
     return "".join([encode_event(e) for e in events])  # type: ignore[arg-type]
-
-
-def main(argv: list[str] | None = None) -> int:
-    """The writer process: batches on standard input, JSON lines on standard output."""
-    args = sys.argv[1:] if argv is None else argv
-    translator = TraceTranslator(taken="--taken" in args)
-    source = sys.stdin.buffer
-    out = sys.stdout
-    if isinstance(out, io.TextIOWrapper):
-        out.reconfigure(encoding="utf-8")
-    while True:
-        head = source.read(_HEAD.size)
-        if len(head) < _HEAD.size:
-            break
-        (size,) = _HEAD.unpack(head)
-        data = source.read(size)
-        if len(data) < size:
-            break
-        out.write(_lines(translator.feed(pickle.loads(data))))  # noqa: S301 - our own run's batches, over our own pipe
-        out.flush()
-    out.write(_lines(translator.end()))
-    out.flush()
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())
