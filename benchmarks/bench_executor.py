@@ -33,6 +33,7 @@ load on the machine disturbs less; ratios, never asserts -- timings depend on th
 from __future__ import annotations
 
 import argparse
+import gc
 import sys
 import tempfile
 import time
@@ -187,10 +188,13 @@ def best_of(repeat: int, fn: Callable[[], float]) -> float:
 
 
 def interleaved(repeat: int, cases: dict[str, Callable[[], float]]) -> dict[str, float]:
-    """Best of ``repeat`` for every case, the cases taking turns (machine drift hits all alike)."""
+    """Best of ``repeat`` for every case, the cases taking turns (machine drift hits all alike),
+    each run starting from a collected heap (what one case left for the collector does not
+    land on the next one's time)."""
     best = {name: float("inf") for name in cases}
     for _ in range(repeat):
         for name, fn in cases.items():
+            gc.collect()
             best[name] = min(best[name], fn())
     return best
 
