@@ -157,3 +157,39 @@ def test_the_writer_process_says_nothing_on_a_good_run(tmp_path: Path) -> None:
     done = subprocess.run([sys.executable, "-c", program], capture_output=True, text=True, cwd=ROOT, timeout=120)
     assert done.returncode == 0 and done.stderr == ""
     assert read_jsonl(log)[-1]["event"] == "run_ended"
+
+
+def test_a_writer_that_dies_mid_run_leaves_a_log_that_goes_on_right(tmp_path: Path, caplog: Any) -> None:
+    """Killed after it was told part of the run: what it had not written is lost (a warning
+    says so), and from then on the lines are the hub's again (the marking taken as it is)."""
+    import time
+
+    from pnpy.runtime.monitors.events import StepDone
+    from pnpy.runtime.monitors.sink import SinkBase
+
+    plan = load_plan(FIXTURES / "run" / "tour.pnml")
+    bindings = load_bindings(FIXTURES / "run" / "tour_bindings.yaml")
+    hub_path, path = tmp_path / "hub.jsonl", tmp_path / "trace.jsonl"
+    log = TraceLog(path)
+
+    class KillAt(SinkBase):
+        wants = frozenset({StepDone})
+
+        def on_event(self, ev: object) -> None:
+            if isinstance(ev, StepDone) and ev.step == 30:
+                log.flush()
+                deadline = time.monotonic() + 10
+                while path.stat().st_size == 0 and time.monotonic() < deadline:
+                    time.sleep(0.01)
+                log._writer._proc.kill()  # type: ignore[attr-defined]
+                log._writer._proc.wait()  # type: ignore[attr-defined]
+
+    runner = Runner(plan, bindings, VirtualClock(dt=0.1), [JsonlLog(hub_path), log, KillAt()])
+    with caplog.at_level(logging.WARNING, logger="pnpy.monitors"):
+        runner.run(max_steps=400)
+        runner.monitors.close()
+    assert "had not written yet are missing" in caplog.text
+    hub, trace = read_jsonl(hub_path), read_jsonl(path)
+    assert trace[-1] == hub[-1] and trace[-1]["event"] == "run_ended"
+    later = [e for e in hub if e["event"] == "marking_changed" and e["step"] > 30]
+    assert later and [e for e in trace if e["event"] == "marking_changed" and e["step"] > 30] == later

@@ -43,7 +43,7 @@ from pnpy.runtime.monitors.events import (
 )
 from pnpy.runtime.monitors.jsonl import RawJson
 
-__all__ = ["PlanShape", "Shapes", "TraceTranslator", "plan_shapes"]
+__all__ = ["PlanShape", "Shapes", "TraceTranslator", "plan_order", "plan_shapes"]
 
 START, END, FAIL, INTERRUPT, RESUME, RELEASE, ERROR = (
     EventKind.START, EventKind.END, EventKind.FAIL, EventKind.INTERRUPT, EventKind.RESUME, EventKind.RELEASE,
@@ -82,17 +82,24 @@ def plan_shapes(plan: Plan) -> Shapes:
     return plan.derived("trace_shapes", _shapes)
 
 
-def _shapes(root: Plan) -> Shapes:
+def plan_order(root: Plan) -> list[Plan]:
+    """``root`` and every sub-plan it can start, once each, in the order of its `Shapes`."""
     order: list[Plan] = []
-    index: dict[int, int] = {}
+    seen: set[int] = set()
     stack = [root]
     while stack:
         plan = stack.pop()
-        if id(plan) in index:
+        if id(plan) in seen:
             continue
-        index[id(plan)] = len(order)
+        seen.add(id(plan))
         order.append(plan)
         stack.extend(reversed(list(plan.subplans.values())))
+    return order
+
+
+def _shapes(root: Plan) -> Shapes:
+    order = plan_order(root)
+    index = {id(p): i for i, p in enumerate(order)}
     return Shapes(tuple(_shape(p, {name: index[id(sub)] for name, sub in p.subplans.items()}) for p in order))
 
 
@@ -185,6 +192,19 @@ class TraceTranslator:
                 yield e  # type: ignore[misc]
             else:
                 held.append(e)
+
+    def resync(self, now: float, plans: list[tuple[str, int, list[int], list[tuple[int, str, bool]]]]) -> None:
+        """Start again from the executors as they are now (after a writer that knew the run so
+        far was lost): per executor its path, its shape's index, its marking and its running
+        actions (place, name, sub-plan?), taken as started now."""
+        self._held = []
+        self._plans = {}
+        self._live = {}
+        for path, index, marking, running in plans:
+            state = self._plans[path] = _PlanState(self._shapes[index])
+            state.marking, state.last = list(marking), list(marking)
+            for place, name, sub in running:
+                self._live[(path, place)] = _Live(now, self._place_id(path, place), name, sub)
 
     def end(self) -> Iterator[RunEvent]:
         """What is left of a step whose close never came (a run cut short), at the last time."""

@@ -11,9 +11,11 @@ Differences from `JsonlLog`: every event of a step carries the clock time at the
 a virtual clock, the time the hub gives too); lines reach the file a batch at a time and at the
 run's end (use `JsonlLog(..., flush_every=1)` for a log tailed live); ``step_done`` lines cannot
 be asked for. ``process=False`` formats in the run's process (the same lines, at about the
-hub's cost). If the writer process dies, the log goes on in the run's process from the next
-batch (a warning says so). Something a pickle cannot carry (an action parameter, a value in a
-run's meta) is written as its JSON text, made in the run's process.
+hub's cost). If the writer process dies, the log goes on in the run's process (a warning says
+so), from the run as it was when the writer was last sent a batch: the lines it had been sent
+and not written yet are missing, and an action running then reports its duration from then.
+Something a pickle cannot carry (an action parameter, a value in a run's meta) is written as its
+JSON text, made in the run's process.
 
 The writer is ``python -m pnpy.runtime.monitors.tracewriter [--taken]``: batches on standard
 input (an 8-byte length, then the pickle), lines on standard output.
@@ -33,6 +35,7 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import IO, Any, BinaryIO
 
+from pnpy.core.executor import SubPlanExecutable, running_executors
 from pnpy.runtime.monitors.events import (
     ActionEnded,
     ActionError,
@@ -48,7 +51,7 @@ from pnpy.runtime.monitors.events import (
 )
 from pnpy.runtime.monitors.jsonl import RawJson, encode_event, json_value
 from pnpy.runtime.monitors.sink import SinkBase
-from pnpy.runtime.monitors.trace import TraceTranslator, plan_shapes
+from pnpy.runtime.monitors.trace import TraceTranslator, plan_order, plan_shapes
 
 __all__ = ["TraceLog"]
 
@@ -96,6 +99,8 @@ class TraceLog(SinkBase):
             except OSError as exc:  # no interpreter to start: format here
                 log.warning("the trace log's writer process did not start (%s); %s is written in this process", exc, path)
         self._sent_at = time.monotonic()
+        self._told: tuple[float, list[tuple[str, int, list[int], list[tuple[int, str, bool]]]]] | None = None
+        """The run as it was when the writer was last sent a batch of it (None: nothing yet)."""
         self._closed = False
 
     def bind(self, hub: Any) -> None:
@@ -111,6 +116,7 @@ class TraceLog(SinkBase):
                 return
             self._context = [plan_shapes(executor.plan), ev]
             self._batch.extend(self._context)
+            self._told = None
             return
         trace = self._hub.trace if kind is not RunEnded and self._hub is not None else None
         if trace is not None:
@@ -140,12 +146,36 @@ class TraceLog(SinkBase):
             return
         try:
             self._writer.write(batch)
-        except OSError as exc:  # the writer process is gone: go on here, from what it was told
-            log.warning("the trace log's writer for %s stopped (%s); the log goes on in this process", self.path, exc)
+        except OSError as exc:  # the writer process is gone: go on in this process
             writer = _InlineWriter(self._file, self._taken)
             writer.prime(self._context)
             self._writer = writer
+            if self._told is None:  # it had been told nothing of this run: nothing is lost
+                log.warning("the trace log's writer for %s stopped (%s); the log goes on in this process", self.path, exc)
+            else:  # from the run as it was when the last batch went: what the writer had not written is lost
+                log.warning(
+                    "the trace log's writer for %s stopped (%s); lines it had not written yet are missing;"
+                    " the log goes on in this process", self.path, exc,
+                )
+                writer.resync(*self._told)
             writer.write(batch)
+            return
+        if isinstance(self._writer, _ProcessWriter):
+            self._told = self._state_now()
+
+    def _state_now(self) -> tuple[float, list[tuple[str, int, list[int], list[tuple[int, str, bool]]]]] | None:
+        """The run's executors as they are now (their markings and running actions), for a
+        writer started afresh to go on from (`TraceTranslator.resync`)."""
+        root = self._hub.executor if self._hub is not None else None
+        if root is None:
+            return None
+        index = {id(p): i for i, p in enumerate(plan_order(root.plan))}
+        plans = []
+        for ex in running_executors(root):
+            if id(ex.plan) in index:
+                running = [(place, str(inst.name), isinstance(inst, SubPlanExecutable)) for place, inst in ex.running.items()]
+                plans.append((ex.path, index[id(ex.plan)], list(ex.marking), running))
+        return float(self._hub.clock.now()), plans
 
     def close(self) -> None:
         if self._closed:
@@ -179,6 +209,10 @@ class _InlineWriter(_Writer):
     def write(self, batch: list[object]) -> None:
         self._out.write(lines(self._translator.feed(batch)))
         self._out.flush()
+
+    def resync(self, now: float, plans: list[tuple[str, int, list[int], list[tuple[int, str, bool]]]]) -> None:
+        """Go on from the executors as they were (`TraceTranslator.resync`)."""
+        self._translator.resync(now, plans)
 
     def close(self) -> None:
         self._out.write(lines(self._translator.end()))
