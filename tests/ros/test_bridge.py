@@ -484,7 +484,7 @@ IMAGE_BINDINGS = """\
 ros:
   server_timeout: 20
   actions:
-    fib_*: {type: test_msgs/action/Fibonacci, name: {P}/fib_ok, goal: {order: $order}}
+    fib_*: {type: test_msgs/action/Fibonacci, name: {P}/fib_slow, goal: {order: $order}}
   conditions:
     cameraOn: {expr: "{P}/camera.width > 0", type: sensor_msgs/msg/Image}
   engagement: {topic: {P}/camera, type: sensor_msgs/msg/Image, rate: 10}
@@ -495,7 +495,9 @@ def test_engagement_from_camera_images_goes_through_pnpys_estimator(ros: Ros) ->
     pytest.importorskip("cv2", reason="needs OpenCV (pip install 'pnpy[vision]')")
     bindings = ros.bindings("image.ros.yaml", IMAGE_BINDINGS)
     plan = ros.tmp / "watch.yaml"
-    plan.write_text("plan: watch\nsteps:\n  - wait: cameraOn\n  - {action: fib, name: fib_watch, params: {order: 45}}\n")
+    # fib_slow: a feedback every 100 ms, so the action runs 3 s: some 30 frames at 10 Hz, whatever
+    # the load (with fib_ok's 0.9 s, a loaded machine's estimator thread could lag past its end)
+    plan.write_text("plan: watch\nsteps:\n  - wait: cameraOn\n  - {action: fib, name: fib_watch, params: {order: 30}}\n")
     log = ros.tmp / "image.jsonl"
     with spawn(
         [PY, HELPERS / "publisher.py", "--image", f"{ros.prefix}/camera=rgb8"], ros.env, ros.tmp / "pub_image.log"
