@@ -90,7 +90,6 @@ class _NoParams(Mapping[str, Any]):
 
 NO_PARAMS: Mapping[str, Any] = _NoParams()
 """The parameters of an executable that has none."""
-_NO_PARAMS = NO_PARAMS
 
 
 class ExecutableBase:
@@ -103,7 +102,7 @@ class ExecutableBase:
 
     name: str = "?"
     reason: str | None = None
-    params: Mapping[str, Any] = _NO_PARAMS
+    params: Mapping[str, Any] = NO_PARAMS
 
     @property
     def finished(self) -> bool:

@@ -43,13 +43,47 @@ from pnpy.runtime.monitors.events import (
 )
 from pnpy.runtime.monitors.sink import SinkBase
 
-__all__ = ["HUB_EVENTS", "TRACE_BATCH", "Monitors", "status_of"]
+__all__ = ["HUB_EVENTS", "TRACE_BATCH", "Monitors", "marking_changes", "place_ids", "status_of", "touched_places"]
 
 TRACE_BATCH = 4096
 """Step-trace entries gathered before the hub hands them to the sinks that read the trace (the
 trace holds plain facts, no executable: a long batch keeps nothing alive that would not be)."""
 
 log = logging.getLogger("pnpy.monitors")
+
+
+def touched_places(plan: Plan) -> tuple[tuple[int, ...], ...]:
+    """Per transition of ``plan``: the places it consumes from or produces into, sorted: the
+    places whose counts a step that fires it may have changed (computed once per plan)."""
+    return plan.derived("touched_places", _touched_places)
+
+
+def _touched_places(plan: Plan) -> tuple[tuple[int, ...], ...]:
+    net = plan.net
+    return tuple(
+        tuple(sorted({p for p, _ in net.inputs(t)} | {p for p, _ in net.outputs(t)})) for t in range(len(plan.transitions))
+    )
+
+
+def place_ids(plan: Plan) -> tuple[str, ...]:
+    """The ids of ``plan``'s places, by index (computed once per plan)."""
+    return plan.derived("place_ids", _place_ids)
+
+
+def _place_ids(plan: Plan) -> tuple[str, ...]:
+    return tuple(p.id for p in plan.places)
+
+
+def marking_changes(touched: set[int], marking: list[int], last: list[int], place_ids: Sequence[str]) -> dict[str, int]:
+    """A step's `MarkingChanged.changes`: place id -> new count, for the ``touched`` places whose
+    count differs from ``last`` (updated to the new counts), in place order; ``touched`` is emptied."""
+    changes: dict[str, int] = {}
+    for p in sorted(touched):
+        if marking[p] != last[p]:
+            last[p] = marking[p]
+            changes[place_ids[p]] = marking[p]
+    touched.clear()
+    return changes
 
 status_of = exit_status_of
 """(status, reason) of an executable as it leaves its place (`Executable.exit_status`)."""
@@ -353,12 +387,7 @@ class Monitors:
         plan = ex.plan
         found = self._moved.get(id(plan))
         if found is None or found[2] is not plan:
-            net = plan.net
-            touched = tuple(
-                tuple(sorted({p for p, _ in net.inputs(t)} | {p for p, _ in net.outputs(t)}))
-                for t in range(len(plan.transitions))
-            )
-            found = self._moved[id(plan)] = (touched, [t.id for t in plan.transitions], plan)
+            found = self._moved[id(plan)] = (touched_places(plan), [t.id for t in plan.transitions], plan)
         return found[0], found[1]
 
     def _fired(self, ev: TransitionFired) -> None:
@@ -471,13 +500,7 @@ class Monitors:
                 continue
             marking = ex.marking
             last = self._last.setdefault(path, [0] * len(marking))
-            changes: dict[str, int] = {}
-            places = ex.plan.places
-            for p in sorted(touched):
-                if marking[p] != last[p]:
-                    last[p] = marking[p]
-                    changes[places[p].id] = marking[p]
-            touched.clear()
+            changes = marking_changes(touched, marking, last, place_ids(ex.plan))
             fired = tuple(self._fired_ids.pop(path, ()))
             chosen = self._chosen.pop(path, {})
             if want and (changes or fired):

@@ -6,8 +6,9 @@ hub), ``close()`` when the run's monitors are closed, and reads ``wants``: the h
 types the sink reads (None: all of them). The hub makes no event that no sink wants, so a sink
 that says what it reads makes watching a run cheaper. A sink with ``reads_trace`` true gets the
 executor's step trace too (`Executor.trace`): ``on_trace(entries)``, in bulk, with the hub's
-``(step, clock time)`` after each step that did something, every few thousand entries, at the
-run's end and on close (`pnpy.runtime.monitors.trace`).
+``(step, clock time)`` after each step that did something, every few thousand entries (at the
+end of every step while a sink's ``trace_every_step`` is true), at the run's end and on close
+(`pnpy.runtime.monitors.trace`).
 Deriving from `SinkBase` declares all of them; a plain object with ``on_event`` alone still
 works (it receives every event).
 """
@@ -35,6 +36,12 @@ class Sink(Protocol):
         """Read only: whether the sink reads the step trace (`on_trace`)."""
         ...
 
+    @property
+    def trace_every_step(self) -> bool:
+        """Read only: whether it needs the trace at the end of every step, even one that did
+        nothing (the engagement monitor: a record is complete when its step ends)."""
+        ...
+
     def on_event(self, event: Any) -> None: ...
 
     def on_trace(self, entries: list[object]) -> None: ...
@@ -49,6 +56,7 @@ class SinkBase:
 
     wants: frozenset[type] | None = None
     reads_trace: bool = False
+    trace_every_step: bool = False
 
     def on_event(self, event: Any) -> None:
         pass

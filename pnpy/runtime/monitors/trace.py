@@ -6,9 +6,10 @@ times the cost of the step itself when an action ends and another starts at ever
 executor can instead keep a trace (`Executor.trace`): plain facts (a firing's transition, an
 ending action's status, a starting one's name and parameters) appended as they happen, no call
 per fact, nothing a pickle cannot carry. The hub closes each step in it with ``(step, clock
-time)`` and hands it, a few steps at a time, to the sinks that read it (`Sink.on_trace`).
+time)`` and hands it, some thousands of entries at a time (every step to a sink that asks), to
+the sinks that read it (`Sink.on_trace`).
 
-`TraceTranslator`, anywhere (`pnpy.runtime.monitors.tracelog` runs it in a writer process),
+`TraceTranslator`, anywhere (`pnpy.runtime.monitors.tracewriter` runs it in a writer process),
 replays that stream on the nets' shapes (`PlanShape`, sent once per run as `Shapes`) and makes
 the events the `Monitors` hub makes, in the hub's order and with its fields: `MarkingChanged`,
 `ActionStarted`, `ActionEnded`, `ActionInterrupted`, `ActionResumed`, `ActionError`,
@@ -41,6 +42,7 @@ from pnpy.runtime.monitors.events import (
     RunStarted,
     TransitionTaken,
 )
+from pnpy.runtime.monitors.hub import marking_changes, place_ids, touched_places
 from pnpy.runtime.monitors.jsonl import RawJson
 
 __all__ = ["PlanShape", "Shapes", "TraceTranslator", "plan_order", "plan_shapes"]
@@ -60,7 +62,7 @@ class PlanShape(NamedTuple):
     transition_ids: tuple[str, ...]
     transition_names: tuple[str, ...]
     touched: tuple[tuple[int, ...], ...]
-    """Per transition: the places it consumes from or produces into, sorted (the hub's)."""
+    """Per transition: the places it consumes from or produces into (`hub.touched_places`)."""
     delta: tuple[tuple[tuple[int, int], ...], ...]
     """Per transition: (place, change of its count) when it fires."""
     calls: tuple[tuple[tuple[str, str, int, bool], ...], ...]
@@ -106,20 +108,19 @@ def _shapes(root: Plan) -> Shapes:
 def _shape(plan: Plan, subplans: dict[str, int]) -> PlanShape:
     net = plan.net
     n = len(plan.transitions)
-    touched, delta = [], []
+    delta = []
     for t in range(n):
         change: dict[int, int] = {}
         for p, w in net.inputs(t):
             change[p] = change.get(p, 0) - w
         for p, w in net.outputs(t):
             change[p] = change.get(p, 0) + w
-        touched.append(tuple(sorted(change)))
         delta.append(tuple((p, v) for p, v in change.items() if v))
     return PlanShape(
-        tuple(p.id for p in plan.places),
+        place_ids(plan),
         tuple(t.id for t in plan.transitions),
         tuple(t.name for t in plan.transitions),
-        tuple(touched),
+        touched_places(plan),
         tuple(delta),
         tuple(tuple((str(k), a, p, s) for k, a, p, s in transition_calls(plan, t)) for t in range(n)),
         tuple(net.initial_marking()),
@@ -303,47 +304,31 @@ class TraceTranslator:
         yield ActionStarted(now, step, path, action, place_id, params, sub)
 
     def _called(
-        self, path: str, kind: str, action: str, place: int, sub: bool, status: Any, reason: Any
+        self, path: str, kind: str, action: str, place: int, sub: bool, status: Any, reason: Any, step: int | None = None
     ) -> Iterator[RunEvent]:
+        """A call made on an executable (a firing's, or one no firing names: ``step`` its own),
+        with the executable's status and reason after it: the hub's event for it, if any."""
+        now, step = self.now, self.step if step is None else step
         if kind in (END, FAIL):
             entry = self._live.pop((path, place), None)
             if entry is not None:
-                yield ActionEnded(
-                    self.now, self.step, path, entry.name, entry.place_id, status, reason, self.now - entry.since, entry.subplan
-                )
+                yield ActionEnded(now, step, path, entry.name, entry.place_id, status, reason, now - entry.since, entry.subplan)
             return
-        self._seen(path, place, status, reason)
-        if kind == INTERRUPT:
-            yield ActionInterrupted(self.now, self.step, path, action, self._place_id(path, place), sub)
-        elif kind == RESUME:
-            yield ActionResumed(self.now, self.step, path, action, self._place_id(path, place), sub)
-
-    def _seen(self, path: str, place: int, status: Any, reason: Any) -> None:
         entry = self._live.get((path, place))
-        if entry is not None:
+        if entry is not None:  # as last seen: what the hub reads if it is replaced or the run ends
             entry.status, entry.reason = status, reason
+        if kind == INTERRUPT:
+            yield ActionInterrupted(now, step, path, action, self._place_id(path, place), sub)
+        elif kind == RESUME:
+            yield ActionResumed(now, step, path, action, self._place_id(path, place), sub)
 
-    def _unfired(self, ev: ActionEvent, status: list[object] | None) -> Iterator[RunEvent]:
+    def _unfired(self, ev: ActionEvent, facts: list[object] | None) -> Iterator[RunEvent]:
         if ev.plan not in self._plans:
             return
-        now, kind = self.now, ev.kind
-        if kind in (END, FAIL):
-            entry = self._live.pop((ev.plan, ev.place), None)
-            if entry is not None and status is not None:
-                yield ActionEnded(
-                    now, ev.step, ev.plan, entry.name, entry.place_id, status[0], status[1],  # type: ignore[arg-type]
-                    now - entry.since, entry.subplan,
-                )
-            return
-        if status is not None:
-            self._seen(ev.plan, ev.place, status[0], status[1])
-        place_id = self._place_id(ev.plan, ev.place)
-        if kind == INTERRUPT:
-            yield ActionInterrupted(now, ev.step, ev.plan, ev.action, place_id, ev.subplan)
-        elif kind == RESUME:
-            yield ActionResumed(now, ev.step, ev.plan, ev.action, place_id, ev.subplan)
-        elif kind == ERROR:
-            yield ActionError(now, ev.step, ev.plan, ev.action, place_id, ev.reason or "exception")
+        if ev.kind == ERROR:
+            yield ActionError(self.now, ev.step, ev.plan, ev.action, self._place_id(ev.plan, ev.place), ev.reason or "exception")
+        elif facts is not None:  # an end, fail, interrupt or release (a release makes no event)
+            yield from self._called(ev.plan, ev.kind, ev.action, ev.place, ev.subplan, facts[0], facts[1], ev.step)
 
     def _ended(self, ev: PlanEnded) -> Iterator[RunEvent]:
         if ev.plan != self._root:
@@ -361,13 +346,7 @@ class TraceTranslator:
             touched = state.touched
             if not touched:  # the hub's rule: a step's changes are those of the places it touched
                 continue
-            marking, last, ids = state.marking, state.last, state.shape.place_ids
-            changes: dict[str, int] = {}
-            for p in sorted(touched):
-                if marking[p] != last[p]:
-                    last[p] = marking[p]
-                    changes[ids[p]] = marking[p]
-            touched.clear()
+            changes = marking_changes(touched, state.marking, state.last, state.shape.place_ids)
             fired, chosen = tuple(state.fired), state.chosen
             state.fired, state.chosen = [], {}
             if changes or fired:

@@ -92,16 +92,19 @@ class TraceLog(SinkBase):
         self._batch: list[object] = []
         self._context: list[object] = []
         """The last run's shapes and start: what a writer started afresh must know."""
-        self._writer: _Writer = _InlineWriter(self._file, self._taken)
-        if process:
-            try:
-                self._writer = _ProcessWriter(self._file, self._taken)
-            except OSError as exc:  # no interpreter to start: format here
-                log.warning("the trace log's writer process did not start (%s); %s is written in this process", exc, path)
+        self._writer = self._start_writer(process)
         self._sent_at = time.monotonic()
         self._told: tuple[float, list[tuple[str, int, list[int], list[tuple[int, str, bool]]]]] | None = None
         """The run as it was when the writer was last sent a batch of it (None: nothing yet)."""
         self._closed = False
+
+    def _start_writer(self, process: bool) -> _Writer:
+        if process:
+            try:
+                return _ProcessWriter(self._file, self._taken)
+            except OSError as exc:  # no interpreter to start: format here
+                log.warning("the trace log's writer process did not start (%s); %s is written in this process", exc, self.path)
+        return _InlineWriter(self._file, self._taken)
 
     def bind(self, hub: Any) -> None:
         self._hub = hub
