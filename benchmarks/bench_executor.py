@@ -18,7 +18,8 @@ load on the machine disturbs less; ratios, never asserts -- timings depend on th
 3. the overhead of the JSONL event log (as `pnpy run --log` writes it: `TraceLog`, from the
    executor's step trace, formatted in a writer process whose CPU time is not counted: it is
    not the robot's loop) and of the engagement monitor (one sample per step, from the step
-   trace) on the bound-action run (goal: under 30%), beside the same two made from the hub's
+   trace: read in batches, the source being prompt, and read each step, as for a source not
+   known to be prompt) on the bound-action run (goal: under 30%), beside the same two made from the hub's
    events (`JsonlLog`, `EngagementMonitor(from_trace=False)`), and of the live web viewer: its sink attached, its
    server running and one client (another process) reading its stream (goal: under 10%; the
    server's thread is in this process, so its CPU time is counted too; needs aiohttp). The viewer
@@ -260,8 +261,11 @@ def main(argv: list[str] | None = None) -> int:
         def hub_log() -> list[Any]:
             return [JsonlLog(Path(tmp) / "hub.jsonl")]
 
-        def engagement() -> list[Any]:  # from the step trace (the default)
+        def engagement() -> list[Any]:  # from the step trace (the default), in batches: the source is prompt
             return [EngagementMonitor(ScriptedSource(samples))]
+
+        def step_engagement() -> list[Any]:  # from the step trace, each step (as for a source not known to be prompt)
+            return [EngagementMonitor(ScriptedSource(samples), batches=False)]
 
         def hub_engagement() -> list[Any]:
             return [EngagementMonitor(ScriptedSource(samples), from_trace=False)]
@@ -275,6 +279,7 @@ def main(argv: list[str] | None = None) -> int:
             "bound+log": lambda: bound_step(seq, steps, log),
             "bound+eng": lambda: bound_step(seq, steps, engagement),
             "bound+both": lambda: bound_step(seq, steps, both),
+            "bound+step eng": lambda: bound_step(seq, steps, step_engagement),
             "bound+raw": lambda: bound_step(seq, steps, raw=True),
             "bound+hub log": lambda: bound_step(seq, steps, hub_log),
             "bound+hub eng": lambda: bound_step(seq, steps, hub_engagement),
@@ -283,6 +288,7 @@ def main(argv: list[str] | None = None) -> int:
             "hold+log": lambda: bound_step(hold, steps, log, Hold),
             "hold+eng": lambda: bound_step(hold, steps, engagement, Hold),
             "hold+both": lambda: bound_step(hold, steps, both, Hold),
+            "hold+step eng": lambda: bound_step(hold, steps, step_engagement, Hold),
             "hold+raw": lambda: bound_step(hold, steps, impl=Hold, raw=True),
             "hold+hub log": lambda: bound_step(hold, steps, hub_log, Hold),
             "hold+hub eng": lambda: bound_step(hold, steps, hub_engagement, Hold),
@@ -335,7 +341,9 @@ def main(argv: list[str] | None = None) -> int:
                         ("steady: one action running, nothing fires (0 log lines/step)", "hold")):
         print(title)
         for label, key in (("JSONL event log (pnpy run --log: TraceLog)", "+log"),
-                           ("engagement monitor, 1 sample/step", "+eng"), ("both", "+both"),
+                           ("engagement monitor, 1 sample/step (prompt source: batches)", "+eng"),
+                           ("engagement monitor, read each step (batches=False)", "+step eng"),
+                           ("both (the monitor then publishes: each step)", "+both"),
                            ("  for reference: the log from the hub's events (JsonlLog)", "+hub log"),
                            ("  for reference: engagement from the hub's events", "+hub eng"),
                            ("floor: a do-nothing observer of the executor's events", "+raw")):
@@ -354,8 +362,8 @@ def main(argv: list[str] | None = None) -> int:
         one = r["py_trees one"]
         print(f"\nEvery mode per step against py_trees' one-behaviour tick ({one * us:.2f} us; goal: pnpy/py_trees <= 1)")
         print(f"  {'mode':20} {'us/step':>9} {'pnpy/py_trees':>14} {'monitor overhead':>17}")
-        modes = ("core", "bound", "bound+log", "bound+eng", "bound+both", "bound+raw",
-                 "hold core", "hold", "hold+log", "hold+eng", "hold+both", "hold+raw")
+        modes = ("core", "bound", "bound+log", "bound+eng", "bound+step eng", "bound+both", "bound+raw",
+                 "hold core", "hold", "hold+log", "hold+eng", "hold+step eng", "hold+both", "hold+raw")
         for key in modes:
             base = "bound" if key.startswith("bound+") else "hold" if key.startswith("hold+") else None
             extra = f"{100 * (r[key] / r[base] - 1):+16.1f}%" if base else f"{'':>17}"

@@ -31,7 +31,14 @@ class EngagementSample:
 
 @runtime_checkable
 class EngagementSource(Protocol):
-    """Something the engagement monitor polls for new samples."""
+    """Something the engagement monitor polls for new samples.
+
+    A source may also say ``prompt = True`` (an optional attribute, False when absent): every
+    sample stamped at or before a time is there by a poll at that time, whenever and however
+    often it is polled (a script, a simulation, a recording). The monitor may then poll it
+    rarely and give each sample to the actions by its stamp (docs/monitors.md, "Engagement from
+    the trace"). A camera whose frames are rated after they were taken is not prompt.
+    """
 
     def poll(self, now: float) -> list[EngagementSample]:
         """Return the samples produced since the last call with ``t <= now``, oldest first.
@@ -50,6 +57,9 @@ class ScriptedSource:
 
     For tests, simulations and dry runs of plans on a virtual clock.
     """
+
+    prompt = True
+    """Every sample is there from the start (`EngagementSource`)."""
 
     def __init__(self, samples: Iterable[EngagementSample]) -> None:
         self._pending: deque[EngagementSample] = deque(sorted(samples, key=lambda s: s.t))

@@ -27,6 +27,9 @@ if TYPE_CHECKING:
 class TimedSource:
     """An EngagementSource of samples known in advance: each is delivered once its time comes."""
 
+    prompt = True
+    """Samples are scheduled when an action starts, stamped from then on (`EngagementSource`)."""
+
     def __init__(self) -> None:
         self._heap: list[tuple[float, int, float | None]] = []
         self._n = 0

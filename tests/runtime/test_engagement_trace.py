@@ -18,6 +18,7 @@ from pnpy.runtime.monitors.tracelog import TraceLog
 from pnpy.runtime.runner import Runner
 from pnpy.tools.dryrun import WindowConditions, parse_window
 from tests.helpers import FIXTURES, SHARED_PNP
+from tests.helpers.viewer import ring
 
 LOCAL_PLANS = sorted(FIXTURES.rglob("*.pnml"))
 CASES = json.loads((SHARED_PNP / "traces" / "cases.json").read_text()) if SHARED_PNP.is_dir() else []
@@ -29,17 +30,22 @@ def samples() -> ScriptedSource:
 
 
 def records(
-    plan: Any, factory: Any, from_trace: bool, steps: int = 80, conditions: Any = None, **kw: Any
+    plan: Any, factory: Any, from_trace: bool, steps: int = 80, conditions: Any = None, batched: bool = True,
+    source: Any = None, **kw: Any,
 ) -> list[EngagementRecord]:
-    monitor = EngagementMonitor(samples(), from_trace=from_trace, **kw)
+    source = source if source is not None else samples()
+    monitor = EngagementMonitor(source, from_trace=from_trace, batches=batched, **kw)
     runner = Runner(plan, factory, VirtualClock(dt=0.1), [monitor], conditions=conditions)
     runner.run(max_steps=steps)
+    assert monitor.trace_every_step is (from_trace and not batched)
     runner.monitors.close()
     return list(monitor.records)
 
 
 def same_records(plan: Any, factory: Any, **kw: Any) -> list[EngagementRecord]:
+    """The hub's events, the trace read every step and the trace read in batches give the same records."""
     by_events = records(plan, factory, False, **kw)
+    assert records(plan, factory, True, batched=False, **kw) == by_events
     assert records(plan, factory, True, **kw) == by_events
     return by_events
 
@@ -90,3 +96,81 @@ def test_its_records_reach_the_logs_after_the_step_they_close(tmp_path: Path) ->
     kinds = [json.loads(line)["event"] for line in lines]
     first = kinds.index("action_engagement")
     assert kinds[first - 1] == "marking_changed" and "action_ended" in kinds[:first]
+
+
+def test_batches_across_many_hand_overs_give_the_same_records() -> None:
+    """A run long enough for the hub to hand the trace over in many batches (4,096 entries
+    each): the same records as every step and as the hub's events, every action's."""
+    long = ScriptedSource([EngagementSample(k / 20, ((k * 7) % 11) / 10 if k % 9 else None) for k in range(12_000)])
+    plan, factory = ring(7), scripted_factory({"r3_1": 4, "r5_1": 2}, 1)
+    by_events = records(plan, factory, False, steps=5000, source=long, history=100_000)
+    long = ScriptedSource([EngagementSample(k / 20, ((k * 7) % 11) / 10 if k % 9 else None) for k in range(12_000)])
+    batched = records(plan, factory, True, steps=5000, source=long, history=100_000)
+    assert len(by_events) > 1500 and batched == by_events
+    assert {r.count for r in by_events} >= {2, 4}  # one action's records take several samples
+
+
+def test_a_record_read_during_a_step_is_the_same_batched_or_not() -> None:
+    """Batched, `last` read in the middle of a step (where a learner's policy reads it) is the
+    record of the latest action that ended in an earlier step, as when the trace is read
+    every step; the hub meanwhile hands the trace over in batches."""
+    from pnpy.core.executor import TransitionFired
+
+    def seen(batched: bool) -> list[Any]:
+        source = samples()
+        monitor = EngagementMonitor(source, batches=batched)
+
+        class Reader:  # an executor observer: called while the step fires
+            wants = frozenset({TransitionFired})
+
+            def on_event(self, ev: object) -> None:
+                got.append((monitor.last, len(monitor.records), monitor.current("r2_1")))
+
+        got: list[Any] = []
+        factory = scripted_factory({"r2_1": 3}, 1)
+        runner = Runner(ring(7), factory, VirtualClock(dt=0.1), [monitor], executor_observers=[Reader()])
+        runner.run(max_steps=300)
+        assert monitor.trace_every_step is not batched
+        return got
+
+    per_step, batched = seen(False), seen(True)
+    assert len(per_step) > 200 and batched == per_step
+    assert len({r for r, _, _ in batched}) > 50 and any(c is not None for _, _, c in batched)
+
+
+def test_it_reads_every_step_when_someone_waits_for_a_record(tmp_path: Path) -> None:
+    """Batches only while nobody waits for a record at its step: a listener, a sample tap or
+    another sink to publish to make it read the trace each step; not publishing, it batches
+    beside other sinks."""
+    plan = load_plan(FIXTURES / "run" / "tour.pnml")
+
+    def every_step(monitor: EngagementMonitor, *others: Any) -> bool:
+        runner = Runner(plan, scripted_factory({}, 2), VirtualClock(dt=0.1), [monitor, *others])
+        runner.run(max_steps=30)
+        runner.monitors.close()
+        assert monitor.records
+        return monitor.trace_every_step
+
+    assert not every_step(EngagementMonitor(samples()))
+    listened = EngagementMonitor(samples())
+    heard: list[EngagementRecord] = []
+    listened.subscribe(heard.append)
+    assert every_step(listened) and heard == list(listened.records)
+    tapped = EngagementMonitor(samples())
+    tapped.sample_taps.append(lambda s: None)
+    assert every_step(tapped)
+    assert every_step(EngagementMonitor(samples()), JsonlLog(tmp_path / "a.jsonl"))
+    assert not every_step(EngagementMonitor(samples(), publish=False), JsonlLog(tmp_path / "b.jsonl"))
+    assert every_step(EngagementMonitor(samples(), batches=False))
+
+    class NotPrompt:  # a source that does not say it is prompt (a camera's)
+        def poll(self, now: float) -> list[EngagementSample]:
+            return []
+
+        def close(self) -> None:
+            pass
+
+    monitor = EngagementMonitor(NotPrompt())
+    runner = Runner(plan, scripted_factory({}, 2), VirtualClock(dt=0.1), [monitor])
+    runner.run(max_steps=30)
+    assert monitor.trace_every_step and [r.mean for r in monitor.records] == [None] * len(monitor.records) != []

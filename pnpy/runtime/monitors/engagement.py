@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import logging
 from collections import deque
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -109,6 +109,7 @@ class EngagementMonitor(SinkBase):
         history: int = 10_000,
         poll_each_step: bool = True,
         from_trace: bool = True,
+        batches: bool = True,
     ) -> None:
         """``poll_each_step=False`` polls only at action starts and ends: the records are the
         same (every sample is given by its own time, and an action's end polls before it
@@ -118,7 +119,11 @@ class EngagementMonitor(SinkBase):
         ``from_trace`` (default): under a hub watching an executor, read the actions' starts
         and ends from the executor's step trace at the end of each step (`Sink.on_trace`), not
         from the hub's action events, which then need not be made: the same records at a
-        fraction of the cost. False: read the hub's events (any hub event source)."""
+        fraction of the cost. False: read the hub's events (any hub event source).
+
+        ``batches`` (default): read the trace in batches when that gives the same records
+        (`trace_every_step`); False: at the end of every step (`current()` and the sample taps
+        then follow each step)."""
         self.source = source
         self.clock = clock
         self.publish = publish
@@ -151,9 +156,14 @@ class EngagementMonitor(SinkBase):
                 del self._handlers[kind]  # read from the trace; the hub's copies (made for others) ignored
         self.wants = frozenset(self._handlers)
         self.reads_trace = from_trace
-        self.trace_every_step = from_trace
-        """Under a hub: the trace at the end of every step (a record is complete when its step
-        ends; with ``poll_each_step``, a poll each step)."""
+        self.batches = batches
+        self._read_list: list[object] | None = None
+        self._read_to = 0
+        """How far `_catch_up` read the hub's trace list ``_read_list`` (not yet handed over)."""
+        self._samples: list[EngagementSample] = []
+        self._taken = 0
+        """``_samples[:_taken]`` were given already."""
+        """Samples polled, not yet given to the actions (stamped after the last step read)."""
         self.poll_each_step = poll_each_step
         self._reader = _TraceReader(self) if from_trace else None
 
@@ -166,6 +176,7 @@ class EngagementMonitor(SinkBase):
     @property
     def records(self) -> deque[EngagementRecord]:
         """This run's completed records, in the order the actions ended (the latest ``history``)."""
+        self._catch_up()
         if self._closed:
             self._make_records()
         return self._records
@@ -173,6 +184,7 @@ class EngagementMonitor(SinkBase):
     @property
     def last(self) -> EngagementRecord | None:
         """The latest completed record (None: none yet in this run)."""
+        self._catch_up()
         if self._closed:
             self._make_records()
         return self._last
@@ -197,26 +209,81 @@ class EngagementMonitor(SinkBase):
 
     def _on_step(self, ev: StepDone) -> None:
         self._poll(ev.t)
+        self._deliver(ev.t)
 
     def _on_open(self, ev: ActionStarted | ActionResumed) -> None:
         if not ev.subplan:
             self._poll(ev.t)
+            self._deliver(ev.t)
             self._open[(ev.plan, ev.place)] = _segment(ev.plan, ev.action, ev.place, ev.t)
 
     def _on_close(self, ev: ActionEnded | ActionInterrupted) -> None:
         if not ev.subplan:
             self._poll(ev.t)
+            self._deliver(ev.t)
             status = ev.status if isinstance(ev, ActionEnded) else "interrupted"
             self._close((ev.plan, ev.place), ev.t, status)
 
+    @property
+    def trace_every_step(self) -> bool:  # type: ignore[override]
+        """Under a hub, whether the monitor needs the trace at the end of every step: unless it
+        can read it in batches, which it can when its source is prompt (`EngagementSource`:
+        every sample stamped up to a time is there by a poll at that time, so a late poll gives
+        each sample to the actions by its stamp just as well) and nobody waits for a record at
+        the step it completes (no listener, no sample tap, no other sink to publish to). The
+        hub asks when a sink is added and when a run starts. Batched, `records`, `last` and
+        `current` first read the trace up to the last step that ended."""
+        return self.reads_trace and not (
+            self.batches
+            and getattr(self.source, "prompt", False)
+            and not self._listeners
+            and not self.sample_taps
+            and not self._publishes()
+        )
+
+    def _publishes(self) -> bool:
+        """Whether a completed record goes out at once: to a listener, or published to other sinks."""
+        hub = self._hub
+        return bool(self._listeners) or (self.publish and hub is not None and len(hub.sinks) > 1)
+
     def on_trace(self, entries: list[object]) -> None:
-        """The step trace of the step that ended (see `from_trace`)."""
-        if self._reader is not None and self.clock is not None:
-            self._reader.read(entries, self.clock.now())
+        """The step trace handed over: the rest of what `_catch_up` did not read (see `from_trace`)."""
+        start, self._read_to = self._read_to, 0
+        reader, clock, hub = self._reader, self.clock, self._hub
+        if reader is None or clock is None:
+            return
+        if start and entries is not self._read_list:
+            start = 0
+        n = len(entries)
+        steps = hub.trace_steps if hub is not None else None
+        if steps and len(steps) == 1 and steps[0] == n - 1 and not start:  # one step, as most hand-overs
+            self._poll(clock.now())
+            reader._read_step(entries, 0, n - 1, entries[-1][1])  # type: ignore[index]
+            return
+        if steps and not (steps[-1] < n and _is_close(entries[steps[-1]])):
+            steps = None  # not the hub's trace: the closes are looked for
+        reader.read(entries, start, n, clock.now(), steps)
+
+    def _catch_up(self) -> None:
+        """Read the trace the hub keeps up to the last step that ended (the records of every
+        step that ended are then complete, as if the trace had been handed over each step)."""
+        hub = self._hub
+        trace = hub.trace if hub is not None and self._reader is not None else None
+        if not trace or self.clock is None:
+            return  # none kept, or being handed over now
+        if trace is not self._read_list:
+            self._read_list, self._read_to = trace, 0
+        steps = hub.trace_steps
+        if steps and steps[-1] >= self._read_to:
+            stop = steps[-1] + 1
+            self._reader.read(trace, self._read_to, stop, self.clock.now(), steps)  # type: ignore[union-attr]
+            self._read_to = stop
 
     def _on_run_started(self, ev: RunStarted) -> None:
         if self._reader is not None:
             self._reader.start(self._hub.executor if self._hub is not None else None)
+        self._read_list, self._read_to = None, 0
+        self._samples, self._taken = [], 0
         self._open.clear()
         self._records = deque(maxlen=self.history)
         self._closed = []
@@ -225,6 +292,7 @@ class EngagementMonitor(SinkBase):
 
     def _on_run_ended(self, ev: RunEnded) -> None:
         self._poll(ev.t)
+        self._deliver(ev.t)
         for key in list(self._open):
             self._close(key, ev.t, "run ended")
 
@@ -244,8 +312,25 @@ class EngagementMonitor(SinkBase):
         if samples and self.sample_taps:
             for tap in self.sample_taps:
                 tap(samples)
-        if keep and samples and self._open:
-            self._distribute(samples)
+        if keep and samples:
+            self._samples += samples
+
+    def _deliver(self, now: float) -> None:
+        """Give the samples polled so far that are stamped up to ``now`` to the running actions."""
+        samples, k = self._samples, self._taken
+        n = len(samples)
+        if k >= n or samples[k].t > now:
+            return
+        j = k + 1
+        while j < n and samples[j].t <= now:
+            j += 1
+        ready = samples[k:j] if k or j < n else samples
+        if j < n:
+            self._taken = j
+        else:
+            self._samples, self._taken = [], 0
+        if self._open:
+            self._distribute(ready)
 
     def _distribute(self, samples: list[EngagementSample]) -> None:
         segments = list(self._open.values())
@@ -287,7 +372,13 @@ class EngagementMonitor(SinkBase):
     # -- direct use -----------------------------------------------------------------------------
 
     def current(self, action: str) -> float | None:
-        """Running mean of a running action so far (None: not running or no samples yet)."""
+        """Running mean of a running action so far (None: not running or no samples yet): of
+        the samples stamped up to the clock's now, the current step's changes not yet read."""
+        self._catch_up()
+        if self.clock is not None:
+            now = self.clock.now()
+            self._poll(now)
+            self._deliver(now)
         for seg in self._open.values():
             if seg[_ACTION] == action and seg[_COUNT]:
                 return float(seg[_TOTAL] / seg[_COUNT])
@@ -309,9 +400,15 @@ class EngagementMonitor(SinkBase):
 _WITH_STATUS = frozenset({EventKind.END, EventKind.FAIL, EventKind.INTERRUPT, EventKind.RELEASE})
 """Unfired action events the trace follows with the executable's status and reason."""
 _SPECIAL = frozenset({ActionEvent, PlanEnded})
+
+
+def _is_close(entry: object) -> bool:
+    """Whether a trace entry is a step's close, ``(step, clock time)`` (a firing is ``(path, t)``)."""
+    return type(entry) is tuple and type(entry[0]) is int
 _END, _FAIL, _INTERRUPT, _RESUME, _RELEASE, _START = (
     EventKind.END, EventKind.FAIL, EventKind.INTERRUPT, EventKind.RESUME, EventKind.RELEASE, EventKind.START,
 )
+
 
 
 class _TraceReader:
@@ -343,27 +440,58 @@ class _TraceReader:
         )
         return calls
 
-    def read(self, entries: list[object], now: float) -> None:
+    def read(
+        self, entries: list[object], start: int, stop: int, now: float, steps: Sequence[int] | None = None
+    ) -> None:
+        """Read ``entries[start:stop]``: each step's changes at the clock time its close
+        ``(step, t)`` says, after the samples stamped up to then went to the actions running
+        before it; changes after the last close (a hand-over between steps) at ``now``.
+        ``steps``: where the closes lie (the hub's `trace_steps`; None: looked for)."""
         monitor = self.monitor
-        if not entries and not monitor.poll_each_step:
+        if start >= stop:
+            if monitor.poll_each_step:
+                monitor._poll(now)
+                monitor._deliver(now)
             return
-        monitor._poll(now)  # once: every change below is at this time
-        opened, cache = monitor._open, self._calls
+        monitor._poll(now)
+        if steps is None:
+            steps = [j for j in range(start, stop) if _is_close(entries[j])]
+        i = start
+        for close in steps:
+            if close < start:
+                continue
+            if close >= stop:
+                break
+            self._read_step(entries, i, close, entries[close][1])  # type: ignore[index]
+            i = close + 1
+        if i < stop:
+            self._read_step(entries, i, stop, now)
+
+    def _read_step(self, entries: list[object], i: int, n: int, now: float) -> None:
+        """One step's entries ``entries[i:n]``, its changes at clock time ``now``."""
+        monitor = self.monitor
+        opened, cache, close = monitor._open, self._calls, monitor._close
+        samples, k = monitor._samples, monitor._taken
+        if len(samples) > k and samples[k].t <= now:  # to the actions running before the step's changes
+            if not k and samples[-1].t <= now:  # all of them (most steps)
+                monitor._samples = []
+                if opened:
+                    monitor._distribute(samples)
+            else:
+                monitor._deliver(now)
         pending: deque[tuple[str, tuple[str, str, tuple[str, str], bool]]] = deque()
         replaced: object = None
-        i, n = 0, len(entries)
         while i < n:
             e = entries[i]
             i += 1
             te = type(e)
             if te is tuple:
                 path = e[0]  # type: ignore[index]
-                if type(path) is not int:  # a firing (else the step's close)
-                    calls = cache.get((path, e[1]))  # type: ignore[index]
-                    if calls is None:
-                        calls = self._calls_of(path, e[1])  # type: ignore[index]
-                    if calls:
-                        pending.extend([(path, c) for c in calls])
+                calls = cache.get((path, e[1]))  # type: ignore[index]
+                if calls is None:
+                    calls = self._calls_of(path, e[1])  # type: ignore[index]
+                if calls:
+                    pending.extend([(path, c) for c in calls])
             elif te in _SPECIAL or not pending or isinstance(e, RunEvent):
                 if te is ActionEvent:
                     facts = None
@@ -382,7 +510,7 @@ class _TraceReader:
                 if kind is _START:
                     if key in opened or key in self._released:  # the hub's "replaced"
                         status = self._released.pop(key, None)
-                        monitor._close(key, now, replaced if replaced is not None else status)  # type: ignore[arg-type]
+                        close(key, now, replaced if replaced is not None else status)  # type: ignore[arg-type]
                     replaced = None
                     if sub:
                         parent = self._plans.get(path)
@@ -393,9 +521,9 @@ class _TraceReader:
                 elif sub:
                     continue
                 elif kind is _END or kind is _FAIL:
-                    monitor._close(key, now, e)  # type: ignore[arg-type]
+                    close(key, now, e)  # type: ignore[arg-type]
                 elif kind is _INTERRUPT:
-                    monitor._close(key, now, "interrupted")
+                    close(key, now, "interrupted")
                 elif kind is _RESUME:
                     opened[key] = [path, action, key[1], now, 0.0, 0, 0]
 

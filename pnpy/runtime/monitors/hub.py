@@ -125,6 +125,9 @@ class Monitors:
         self._trace_ours = False
         self._trace: list[object] | None = None
         """The executor's step trace while some sink reads it."""
+        self.trace_steps: list[int] = []
+        """Where each step's close ``(step, clock time)`` lies in the trace being kept, in order
+        (emptied with it): a reader of a batch finds each step's time without looking for it."""
         self._trace_closed = 0
         """Its length after the last step's close: more, and the step did something."""
         self._wired = -1
@@ -247,6 +250,7 @@ class Monitors:
                         log.exception("monitor %r raised on the step trace; it keeps receiving it", sink)
         finally:
             trace.clear()
+            self.trace_steps.clear()
             self._trace = trace
 
     def sink_wants(self, kind: type) -> bool:
@@ -278,6 +282,7 @@ class Monitors:
         self._reset(ex)
         if ex.trace:
             ex.trace.clear()  # what happened before the run's start is not the run's
+        self.trace_steps.clear()
         self._trace_closed = 0
         self._started = True
         self._rewire()  # started: the steps matter only to sinks of marking changes or steps
@@ -330,6 +335,7 @@ class Monitors:
             if n > self._trace_closed:
                 # the step did something: close it, (step, clock time); hand over a few steps at a time
                 trace.append((self.executor.step_count, self.clock.now()))  # type: ignore[union-attr]
+                self.trace_steps.append(n)
                 if n >= TRACE_BATCH or self._every_step:
                     self.hand_trace()
                 else:
@@ -474,6 +480,7 @@ class Monitors:
         for key in list(self._live):  # paused actions the plan never resumed
             self._ended(key, self._live.pop(key), now, ev.step, "run ended")
         if self._trace is not None:
+            self.trace_steps.append(len(self._trace))
             self._trace.append((ev.step, now))
             self.hand_trace()
         self.publish(RunEnded(now, ev.step, ev.plan, ev.result, ev.outcome))
