@@ -174,3 +174,21 @@ def test_it_reads_every_step_when_someone_waits_for_a_record(tmp_path: Path) -> 
     runner = Runner(plan, scripted_factory({}, 2), VirtualClock(dt=0.1), [monitor])
     runner.run(max_steps=30)
     assert monitor.trace_every_step and [r.mean for r in monitor.records] == [None] * len(monitor.records) != []
+
+
+def test_samples_stamped_after_the_last_step_read_do_not_pile_up() -> None:
+    """On a clock that moves between the step's close and the hand-over (a wall clock does), some
+    samples always wait for a later step: the ones given meanwhile are dropped as the run goes."""
+
+    class Ticking(VirtualClock):
+        def now(self) -> float:  # every reading a little later, as a wall clock's
+            self.t = getattr(self, "t", 0.0) + 0.004
+            return super().now() + self.t
+
+    dense = ScriptedSource([EngagementSample(k / 1000, 0.5) for k in range(400_000)])
+    monitor = EngagementMonitor(dense)
+    runner = Runner(ring(7), scripted_factory({}, 1), Ticking(dt=0.1), [monitor])
+    runner.run(max_steps=3000)
+    assert not monitor.trace_every_step and len(monitor.records) > 2000
+    assert len(monitor._samples) < 3000  # not every sample of the run (about 300,000 were polled)
+    runner.monitors.close()

@@ -325,7 +325,10 @@ class EngagementMonitor(SinkBase):
         while j < n and samples[j].t <= now:
             j += 1
         ready = samples[k:j] if k or j < n else samples
-        if j < n:
+        if j < n:  # some are stamped later: keep them, drop the given ones now and then
+            if j > 1024:
+                del samples[:j]
+                j = 0
             self._taken = j
         else:
             self._samples, self._taken = [], 0
