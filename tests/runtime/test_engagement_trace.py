@@ -17,7 +17,7 @@ from pnpy.runtime.monitors.events import ActionEnded, ActionStarted
 from pnpy.runtime.monitors.tracelog import TraceLog
 from pnpy.runtime.runner import Runner
 from pnpy.tools.dryrun import WindowConditions, parse_window
-from tests.helpers import FIXTURES, SHARED_PNP
+from tests.helpers import FIXTURES, SHARED_PNP, restarted_plan
 from tests.helpers.viewer import ring
 
 LOCAL_PLANS = sorted(FIXTURES.rglob("*.pnml"))
@@ -57,6 +57,12 @@ def test_the_records_of_the_hubs_events_on_local_plans(path: Path) -> None:
         assert same_records(plan, scripted_factory({}, 2), poll_each_step=each_step)
     for name in sorted({p.action for p in plan.places if p.action and p.action not in plan.subplans})[:3]:
         same_records(plan, scripted_factory({}, 2, failures={name: 1}))
+
+
+def test_a_start_that_replaces_a_running_action() -> None:
+    """The replaced run closes with its executable's status, the new one opens: as the hub says."""
+    got = same_records(restarted_plan(), scripted_factory({"a": 6, "b": 2}, 1), steps=30)
+    assert [(r.action, r.status) for r in got] == [("b", "finished"), ("a", "ended"), ("a", "finished")]
 
 
 @pytest.mark.parametrize("case", CASES, ids=[c["name"] for c in CASES])

@@ -21,7 +21,7 @@ from pnpy.runtime.monitors import EngagementMonitor, JsonlLog, read_jsonl
 from pnpy.runtime.monitors.tracelog import TraceLog
 from pnpy.runtime.runner import Runner
 from pnpy.tools.dryrun import WindowConditions, parse_window
-from tests.helpers import FIXTURES, SHARED_PNP
+from tests.helpers import FIXTURES, SHARED_PNP, restarted_plan
 
 LOCAL_PLANS = sorted(p for p in FIXTURES.rglob("*.pnml"))
 CASES = json.loads((SHARED_PNP / "traces" / "cases.json").read_text()) if SHARED_PNP.is_dir() else []
@@ -47,6 +47,11 @@ def both_logs(
     runner.run(max_steps=steps)
     runner.monitors.close()
     return hub_log.read_text().splitlines(), trace_log.read_text().splitlines(), runner
+
+
+def test_a_start_that_replaces_a_running_action(tmp_path: Path) -> None:
+    hub, trace, _ = both_logs(tmp_path, restarted_plan(), scripted_factory({"a": 6, "b": 2}, 1), steps=30)
+    assert trace == hub and sum('"action_ended"' in line and '"ended"' in line for line in hub) == 1
 
 
 def action_names(plan: Any) -> list[str]:

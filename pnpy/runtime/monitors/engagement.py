@@ -473,7 +473,7 @@ class _TraceReader:
     def _read_step(self, entries: list[object], i: int, n: int, now: float) -> None:
         """One step's entries ``entries[i:n]``, its changes at clock time ``now``."""
         monitor = self.monitor
-        opened, cache, close = monitor._open, self._calls, monitor._close
+        opened, cache = monitor._open, self._calls
         samples, k = monitor._samples, monitor._taken
         if len(samples) > k and samples[k].t <= now:  # to the actions running before the step's changes
             if not k and samples[-1].t <= now:  # all of them (most steps)
@@ -493,8 +493,21 @@ class _TraceReader:
                 calls = cache.get((path, e[1]))  # type: ignore[index]
                 if calls is None:
                     calls = self._calls_of(path, e[1])  # type: ignore[index]
-                if calls:
+                if pending:
                     pending.extend([(path, c) for c in calls])
+                    continue
+                # the usual firing: each call's facts right after it, read in place
+                for c, call in enumerate(calls):
+                    f = entries[i] if i < n else None
+                    if f is False:
+                        i += 1
+                        continue
+                    tf = type(f)
+                    if not ((tf is str and f != TRACE_REPLACED) or (tf is not str and isinstance(f, str))):
+                        pending.extend([(path, later) for later in calls[c:]])  # something else first
+                        break
+                    i += 2
+                    self._call(path, call, f, None, now)
             elif te in _SPECIAL or not pending or isinstance(e, RunEvent):
                 if te is ActionEvent:
                     facts = None
@@ -506,29 +519,39 @@ class _TraceReader:
             elif te is str and e == TRACE_REPLACED:  # a replaced executable's status, for the next start
                 replaced, i = entries[i], i + 2
             else:  # the facts of the next call
-                path, (kind, action, key, sub) = pending.popleft()
+                path, call = pending.popleft()
                 if e is False:
                     continue
                 i += 1  # the second fact: parameters (a start) or reason
-                if kind is _START:
-                    if key in opened or key in self._released:  # the hub's "replaced"
-                        status = self._released.pop(key, None)
-                        close(key, now, replaced if replaced is not None else status)  # type: ignore[arg-type]
+                self._call(path, call, e, replaced, now)
+                if call[0] is _START:
                     replaced = None
-                    if sub:
-                        parent = self._plans.get(path)
-                        if parent is not None and action in parent.subplans:
-                            self._plans[f"{path}/{action}"] = parent.subplans[action]
-                    else:
-                        opened[key] = [path, action, key[1], now, 0.0, 0, 0]  # _segment, inlined
-                elif sub:
-                    continue
-                elif kind is _END or kind is _FAIL:
-                    close(key, now, e)  # type: ignore[arg-type]
-                elif kind is _INTERRUPT:
-                    close(key, now, "interrupted")
-                elif kind is _RESUME:
-                    opened[key] = [path, action, key[1], now, 0.0, 0, 0]
+
+    def _call(
+        self, path: str, call: tuple[str, str, tuple[str, str], bool], fact: object, replaced: object, now: float
+    ) -> None:
+        """One call of a firing, with its first fact (an end's status); ``replaced``: the status
+        of the executable a start replaces, when the trace gave it."""
+        kind, action, key, sub = call
+        opened = self.monitor._open
+        if kind is _START:
+            if key in opened or key in self._released:  # the hub's "replaced"
+                status = self._released.pop(key, None)
+                self.monitor._close(key, now, replaced if replaced is not None else status)  # type: ignore[arg-type]
+            if sub:
+                parent = self._plans.get(path)
+                if parent is not None and action in parent.subplans:
+                    self._plans[f"{path}/{action}"] = parent.subplans[action]
+            else:
+                opened[key] = [path, action, key[1], now, 0.0, 0, 0]  # _segment, inlined
+        elif sub:
+            return
+        elif kind is _END or kind is _FAIL:
+            self.monitor._close(key, now, fact)  # type: ignore[arg-type]
+        elif kind is _INTERRUPT:
+            self.monitor._close(key, now, "interrupted")
+        elif kind is _RESUME:
+            opened[key] = [path, action, key[1], now, 0.0, 0, 0]
 
     def _plan_ended(self, ev: PlanEnded, now: float) -> None:
         if ev.plan == self.root:
