@@ -198,3 +198,31 @@ def test_samples_stamped_after_the_last_step_read_do_not_pile_up() -> None:
     assert not monitor.trace_every_step and len(monitor.records) > 2000
     assert len(monitor._samples) < 3000  # not every sample of the run (about 300,000 were polled)
     runner.monitors.close()
+
+
+def test_another_thread_gets_the_records_of_the_last_hand_over() -> None:
+    """Only the run's thread reads the trace between hand-overs: a viewer's thread asking for
+    the records mid-run gets those of the last batch, and the run's own records stay whole."""
+    import threading
+
+    from pnpy.core.executor import TransitionFired
+
+    monitor = EngagementMonitor(samples())
+    seen: list[tuple[int, int]] = []
+
+    class Reader:
+        wants = frozenset({TransitionFired})
+
+        def on_event(self, ev: object) -> None:
+            if ev.step == 150:  # type: ignore[attr-defined]
+                out: list[int] = []
+                other = threading.Thread(target=lambda: out.append(len(monitor.records)))
+                other.start()
+                other.join()
+                seen.append((out[0], len(monitor.records)))
+
+    runner = Runner(ring(7), scripted_factory({}, 1), VirtualClock(dt=0.1), [monitor], executor_observers=[Reader()])
+    runner.run(max_steps=300)
+    runner.monitors.close()
+    assert seen and seen[0][0] == 0 and seen[0][1] > 100  # no batch handed over yet at step 150
+    assert len(monitor.records) == len(records(ring(7), scripted_factory({}, 1), True, steps=300, batched=False))

@@ -21,6 +21,7 @@ the episode recorder stores it and the JSONL log shows it.
 from __future__ import annotations
 
 import logging
+import threading
 from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -160,10 +161,13 @@ class EngagementMonitor(SinkBase):
         self._read_list: list[object] | None = None
         self._read_to = 0
         """How far `_catch_up` read the hub's trace list ``_read_list`` (not yet handed over)."""
+        self._run_thread: int | None = None
+        """The thread that runs the plan (`RunStarted`): only it reads the trace and polls
+        outside the hand-overs; another thread asking for `records` gets them as of the last one."""
         self._samples: list[EngagementSample] = []
+        """Samples polled, not yet given to the actions (stamped after the last step read)."""
         self._taken = 0
         """``_samples[:_taken]`` were given already."""
-        """Samples polled, not yet given to the actions (stamped after the last step read)."""
         self.poll_each_step = poll_each_step
         self._reader = _TraceReader(self) if from_trace else None
 
@@ -269,8 +273,8 @@ class EngagementMonitor(SinkBase):
         step that ended are then complete, as if the trace had been handed over each step)."""
         hub = self._hub
         trace = hub.trace if hub is not None and self._reader is not None else None
-        if not trace or self.clock is None:
-            return  # none kept, or being handed over now
+        if not trace or self.clock is None or threading.get_ident() != self._run_thread:
+            return  # none kept, being handed over now, or asked from another thread than the run's
         if trace is not self._read_list:
             self._read_list, self._read_to = trace, 0
         steps = hub.trace_steps
@@ -283,6 +287,7 @@ class EngagementMonitor(SinkBase):
         if self._reader is not None:
             self._reader.start(self._hub.executor if self._hub is not None else None)
         self._read_list, self._read_to = None, 0
+        self._run_thread = threading.get_ident()
         self._samples, self._taken = [], 0
         self._open.clear()
         self._records = deque(maxlen=self.history)
@@ -376,9 +381,10 @@ class EngagementMonitor(SinkBase):
 
     def current(self, action: str) -> float | None:
         """Running mean of a running action so far (None: not running or no samples yet): of
-        the samples stamped up to the clock's now, the current step's changes not yet read."""
+        the samples stamped up to the clock's now, the current step's changes not yet read
+        (asked from another thread than the run's: as of the last hand-over)."""
         self._catch_up()
-        if self.clock is not None:
+        if self.clock is not None and threading.get_ident() == self._run_thread:
             now = self.clock.now()
             self._poll(now)
             self._deliver(now)
