@@ -226,3 +226,27 @@ def test_another_thread_gets_the_records_of_the_last_hand_over() -> None:
     runner.monitors.close()
     assert seen and seen[0][0] == 0 and seen[0][1] > 100  # no batch handed over yet at step 150
     assert len(monitor.records) == len(records(ring(7), scripted_factory({}, 1), True, steps=300, batched=False))
+
+
+def test_a_monitor_run_again_on_another_plan_of_the_same_name() -> None:
+    """A monitor watching a second run, of another plan with the same name, reads that plan's
+    calls, not the first one's."""
+    from pnpy.core.plan import Location, PlanBuilder
+
+    def single(action: str) -> Any:
+        b, loc = PlanBuilder("same", "<test>"), Location("<test>")
+        for name, label, tokens in (("init", "init", 1), ("p", f"{action}.exec", 0), ("done", "goal", 0)):
+            b.add_place(name, label, tokens, loc)
+        b.add_transition("t1", f"{action}.start", loc)
+        b.add_transition("t2", f"{action}.end", loc)
+        for src, dst in (("init", "t1"), ("t1", "p"), ("p", "t2"), ("t2", "done")):
+            b.add_arc(src, dst, 1, loc)
+        return b.build()
+
+    monitor = EngagementMonitor(samples())
+    got = []
+    for action in ("first", "second"):
+        runner = Runner(single(action), scripted_factory({}, 3), VirtualClock(dt=0.1), [monitor])
+        runner.run(max_steps=20)
+        got.append([r.action for r in monitor.records])
+    assert got == [["first"], ["second"]]

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import logging
 import threading
+from bisect import bisect_left
 from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -260,10 +261,6 @@ class EngagementMonitor(SinkBase):
             start = 0
         n = len(entries)
         steps = hub.trace_steps if hub is not None else None
-        if steps and len(steps) == 1 and steps[0] == n - 1 and not start:  # one step, as most hand-overs
-            self._poll(clock.now())
-            reader._read_step(entries, 0, n - 1, entries[-1][1])  # type: ignore[index]
-            return
         if steps and not (steps[-1] < n and _is_close(entries[steps[-1]])):
             steps = None  # not the hub's trace: the closes are looked for
         reader.read(entries, start, n, clock.now(), steps)
@@ -341,17 +338,20 @@ class EngagementMonitor(SinkBase):
             self._distribute(ready)
 
     def _distribute(self, samples: list[EngagementSample]) -> None:
-        segments = list(self._open.values())
-        for s in samples:
-            t, value = s.t, s.value
-            for seg in segments:
-                if t < seg[_START_T]:
-                    continue
-                if value is None:
-                    seg[_UNKNOWN] += 1
-                else:
-                    seg[_TOTAL] += value
-                    seg[_COUNT] += 1
+        for sample in samples:
+            self._give(sample)
+
+    def _give(self, sample: EngagementSample) -> None:
+        """One sample to every running action that started at or before its stamp."""
+        t, value = sample.t, sample.value
+        for seg in self._open.values():
+            if t < seg[_START_T]:
+                continue
+            if value is None:
+                seg[_UNKNOWN] += 1
+            else:
+                seg[_TOTAL] += value
+                seg[_COUNT] += 1
 
     def _close(self, key: tuple[str, str], now: float, status: str) -> None:
         seg = self._open.pop(key, None)
@@ -434,6 +434,8 @@ class _TraceReader:
         """Released actions' status (the hub keeps them until the run ends or they are replaced)."""
 
     def start(self, executor: Executor | None) -> None:
+        if executor is None or self._plans.get(executor.path) is not executor.plan:
+            self._calls.clear()  # another plan (perhaps of the same name): its own calls
         self._plans = {executor.path: executor.plan} if executor is not None else {}
         self.root = executor.path if executor is not None else ""
         self._released.clear()
@@ -455,7 +457,12 @@ class _TraceReader:
         """Read ``entries[start:stop]``: each step's changes at the clock time its close
         ``(step, t)`` says, after the samples stamped up to then went to the actions running
         before it; changes after the last close (a hand-over between steps) at ``now``.
-        ``steps``: where the closes lie (the hub's `trace_steps`; None: looked for)."""
+        ``steps``: where the closes lie (the hub's `trace_steps`; None: looked for).
+
+        The run loop's hot path when a monitor watches (docs/monitors.md, "Cost"): the usual
+        firing (its calls' facts right after it), the usual start and end, and the usual
+        step's one sample are handled inline; anything else by `_call`, `_unfired`,
+        `_deliver`."""
         monitor = self.monitor
         if start >= stop:
             if monitor.poll_each_step:
@@ -465,73 +472,92 @@ class _TraceReader:
         monitor._poll(now)
         if steps is None:
             steps = [j for j in range(start, stop) if _is_close(entries[j])]
+        last = stop - 1
+        if len(steps) == 1 and steps[0] == last:  # one step (a hand-over every step)
+            ends = [(last, entries[last][1])]  # type: ignore[index]
+        else:
+            ends = [(c, entries[c][1]) for c in steps[bisect_left(steps, start) : bisect_left(steps, stop)]]  # type: ignore[index]
+            if not ends or ends[-1][0] < last:
+                ends.append((stop, now))  # the rest after the last close
+        opened, cache, released = monitor._open, self._calls, self._released
+        hub = monitor._hub  # _publishes(), inlined
+        quiet = not monitor._listeners and not (monitor.publish and hub is not None and len(hub.sinks) > 1)
+        closed = monitor._closed
         i = start
-        for close in steps:
-            if close < start:
-                continue
-            if close >= stop:
-                break
-            self._read_step(entries, i, close, entries[close][1])  # type: ignore[index]
-            i = close + 1
-        if i < stop:
-            self._read_step(entries, i, stop, now)
-
-    def _read_step(self, entries: list[object], i: int, n: int, now: float) -> None:
-        """One step's entries ``entries[i:n]``, its changes at clock time ``now``."""
-        monitor = self.monitor
-        opened, cache = monitor._open, self._calls
-        samples, k = monitor._samples, monitor._taken
-        if len(samples) > k and samples[k].t <= now:  # to the actions running before the step's changes
-            if not k and samples[-1].t <= now:  # all of them (most steps)
-                monitor._samples = []
-                if opened:
-                    monitor._distribute(samples)
-            else:
-                monitor._deliver(now)
-        pending: deque[tuple[str, tuple[str, str, tuple[str, str], bool]]] = deque()
-        replaced: object = None
-        while i < n:
-            e = entries[i]
-            i += 1
-            te = type(e)
-            if te is tuple:
-                path = e[0]  # type: ignore[index]
-                calls = cache.get((path, e[1]))  # type: ignore[index]
-                if calls is None:
-                    calls = self._calls_of(path, e[1])  # type: ignore[index]
-                if pending:
-                    pending.extend([(path, c) for c in calls])
-                    continue
-                # the usual firing: each call's facts right after it, read in place
-                for c, call in enumerate(calls):
-                    f = entries[i] if i < n else None
-                    if f is False:
-                        i += 1
+        for n, t_step in ends:
+            samples, k = monitor._samples, monitor._taken
+            n_samples = len(samples)
+            if n_samples > k and samples[k].t <= t_step:  # to the actions running before the step's changes
+                if k + 1 < n_samples and samples[k + 1].t <= t_step:
+                    monitor._deliver(t_step)
+                else:  # one sample (the usual step)
+                    if k + 1 < n_samples:
+                        monitor._taken = k + 1
+                    else:
+                        monitor._samples, monitor._taken = [], 0
+                    if opened:
+                        monitor._give(samples[k])
+            pending: deque[tuple[str, tuple[str, str, tuple[str, str], bool]]] | None = None
+            replaced: object = None
+            while i < n:
+                e = entries[i]
+                i += 1
+                te = type(e)
+                if te is tuple:
+                    path = e[0]  # type: ignore[index]
+                    calls = cache.get(e)  # type: ignore[call-overload]  # the executor's (path, t), the same tuple each time
+                    if calls is None:
+                        calls = self._calls_of(path, e[1])  # type: ignore[index]
+                        if calls:
+                            cache[e] = calls  # type: ignore[index]  # also (path, t, chosen by)
+                    if pending:
+                        pending.extend([(path, c) for c in calls])
                         continue
-                    tf = type(f)
-                    if not ((tf is str and f != TRACE_REPLACED) or (tf is not str and isinstance(f, str))):
-                        pending.extend([(path, later) for later in calls[c:]])  # something else first
-                        break
-                    i += 2
-                    self._call(path, call, f, None, now)
-            elif te in _SPECIAL or not pending or isinstance(e, RunEvent):
-                if te is ActionEvent:
-                    facts = None
-                    if e.kind in _WITH_STATUS:  # type: ignore[attr-defined]
-                        facts, i = entries[i : i + 2], i + 2
-                    self._unfired(e, facts, now)  # type: ignore[arg-type]
-                elif te is PlanEnded:
-                    self._plan_ended(e, now)  # type: ignore[arg-type]
-            elif te is str and e == TRACE_REPLACED:  # a replaced executable's status, for the next start
-                replaced, i = entries[i], i + 2
-            else:  # the facts of the next call
-                path, call = pending.popleft()
-                if e is False:
-                    continue
-                i += 1  # the second fact: parameters (a start) or reason
-                self._call(path, call, e, replaced, now)
-                if call[0] is _START:
-                    replaced = None
+                    # the usual firing: each call's facts right after it, read in place
+                    for c, call in enumerate(calls):
+                        f = entries[i] if i < n else None
+                        if f is False:
+                            i += 1
+                            continue
+                        tf = type(f)
+                        if not ((tf is str and f != TRACE_REPLACED) or (tf is not str and isinstance(f, str))):
+                            pending = deque([(path, later) for later in calls[c:]])  # something else first
+                            break
+                        i += 2
+                        kind, action, key, sub = call
+                        if sub or not quiet:
+                            self._call(path, call, f, None, t_step)
+                        elif kind is _START and key not in opened and (not released or key not in released):
+                            opened[key] = [path, action, key[1], t_step, 0.0, 0, 0]  # _segment, inlined
+                        elif kind is _END or kind is _FAIL:
+                            seg = opened.pop(key, None)  # _close, inlined: nobody waits for the record
+                            if seg is not None:
+                                seg.append(t_step)
+                                seg.append(f)
+                                closed.append(seg)
+                        else:
+                            self._call(path, call, f, None, t_step)
+                elif te in _SPECIAL or not pending or isinstance(e, RunEvent):
+                    if te is ActionEvent:
+                        facts = None
+                        if e.kind in _WITH_STATUS:  # type: ignore[attr-defined]
+                            facts, i = entries[i : i + 2], i + 2
+                        self._unfired(e, facts, t_step)  # type: ignore[arg-type]
+                    elif te is PlanEnded:
+                        self._plan_ended(e, t_step)  # type: ignore[arg-type]
+                elif te is str and e == TRACE_REPLACED:  # a replaced executable's status, for the next start
+                    replaced, i = entries[i], i + 2
+                else:  # the facts of the next call
+                    path, call = pending.popleft()
+                    if e is False:
+                        continue
+                    i += 1  # the second fact: parameters (a start) or reason
+                    self._call(path, call, e, replaced, t_step)
+                    if call[0] is _START:
+                        replaced = None
+            i = n + 1  # past the step's close
+        if len(closed) > 2 * monitor.history:
+            del closed[: -monitor.history]
 
     def _call(
         self, path: str, call: tuple[str, str, tuple[str, str], bool], fact: object, replaced: object, now: float
