@@ -33,7 +33,7 @@ from pnpy.core.executor import TRACE_REPLACED, ActionEvent, Executor, PlanEnded,
 from pnpy.core.frozen import quick_init
 from pnpy.core.levels import HIGH, LOW, MEDIUM, level_of
 from pnpy.core.plan import Plan
-from pnpy.core.states import EventKind
+from pnpy.core.states import ActionState, EventKind
 from pnpy.engagement.base import EngagementSample, EngagementSource
 from pnpy.runtime.monitors.events import (
     ActionEnded,
@@ -409,6 +409,8 @@ class EngagementMonitor(SinkBase):
 _WITH_STATUS = frozenset({EventKind.END, EventKind.FAIL, EventKind.INTERRUPT, EventKind.RELEASE})
 """Unfired action events the trace follows with the executable's status and reason."""
 _SPECIAL = frozenset({ActionEvent, PlanEnded})
+_STATE = ActionState
+"""The type of the usual first fact of an end: the executable's state."""
 
 
 def _is_close(entry: object) -> bool:
@@ -516,14 +518,15 @@ class _TraceReader:
                     # the usual firing: each call's facts right after it, read in place
                     for c, call in enumerate(calls):
                         f = entries[i] if i < n else None
-                        if f is False:
-                            i += 1
-                            continue
                         tf = type(f)
-                        if not ((tf is str and f != TRACE_REPLACED) or (tf is not str and isinstance(f, str))):
-                            pending = deque([(path, later) for later in calls[c:]])  # something else first
+                        if tf is _STATE or (f != TRACE_REPLACED if tf is str else f is not False and isinstance(f, str)):
+                            i += 2  # an end's status and reason, a start's name and parameters
+                        elif f is False:
+                            i += 1  # the call found no executable
+                            continue
+                        else:  # something else first: read as it comes
+                            pending = deque([(path, later) for later in calls[c:]])
                             break
-                        i += 2
                         kind, action, key, sub = call
                         if sub or not quiet:
                             self._call(path, call, f, None, t_step)
