@@ -535,8 +535,7 @@ class _TraceReader:
                         elif kind is _END or kind is _FAIL:
                             seg = opened.pop(key, None)  # _close, inlined: nobody waits for the record
                             if seg is not None:
-                                seg.append(t_step)
-                                seg.append(f)
+                                seg += (t_step, f)
                                 closed.append(seg)
                         else:
                             self._call(path, call, f, None, t_step)
