@@ -182,7 +182,8 @@ def test_it_reads_every_step_when_someone_waits_for_a_record(tmp_path: Path) -> 
     assert monitor.trace_every_step and [r.mean for r in monitor.records] == [None] * len(monitor.records) != []
 
 
-def test_samples_stamped_after_the_last_step_read_do_not_pile_up() -> None:
+@pytest.mark.parametrize("every", [0.001, 0.1], ids=["many samples a step", "one sample a step"])
+def test_samples_stamped_after_the_last_step_read_do_not_pile_up(every: float) -> None:
     """On a clock that moves between the step's close and the hand-over (a wall clock does), some
     samples always wait for a later step: the ones given meanwhile are dropped as the run goes."""
 
@@ -191,12 +192,12 @@ def test_samples_stamped_after_the_last_step_read_do_not_pile_up() -> None:
             self.t = getattr(self, "t", 0.0) + 0.004
             return super().now() + self.t
 
-    dense = ScriptedSource([EngagementSample(k / 1000, 0.5) for k in range(400_000)])
+    dense = ScriptedSource([EngagementSample(k * every, 0.5) for k in range(int(400 / every))])
     monitor = EngagementMonitor(dense)
     runner = Runner(ring(7), scripted_factory({}, 1), Ticking(dt=0.1), [monitor])
     runner.run(max_steps=3000)
     assert not monitor.trace_every_step and len(monitor.records) > 2000
-    assert len(monitor._samples) < 3000  # not every sample of the run (about 300,000 were polled)
+    assert len(monitor._samples) < 3000  # not every sample of the run (300,000 or 3,000 were polled)
     runner.monitors.close()
 
 
@@ -250,3 +251,23 @@ def test_a_monitor_run_again_on_another_plan_of_the_same_name() -> None:
         runner.run(max_steps=20)
         got.append([r.action for r in monitor.records])
     assert got == [["first"], ["second"]]
+
+
+def test_one_sample_a_step_with_later_ones_waiting_does_not_pile_up() -> None:
+    """A monitor whose clock runs ahead of the run's polls samples that belong to later steps:
+    each step takes its one sample, and the ones taken are dropped as the run goes."""
+    run_clock = VirtualClock(dt=0.1)
+
+    class Ahead:
+        def now(self) -> float:
+            return run_clock.now() + 0.55
+
+    def every_step() -> ScriptedSource:
+        return ScriptedSource([EngagementSample(k / 10, ((k * 7) % 11) / 10) for k in range(30_000)])
+
+    monitor = EngagementMonitor(every_step(), clock=Ahead())  # type: ignore[arg-type]
+    runner = Runner(ring(7), scripted_factory({}, 1), run_clock, [monitor])
+    runner.run(max_steps=20_000)
+    assert not monitor.trace_every_step and len(monitor._samples) < 2_000  # not the 20,000 polled
+    same_clock = records(ring(7), scripted_factory({}, 1), True, steps=20_000, source=every_step())
+    assert list(monitor.records) == same_clock[-10_000:]  # the history kept: what the run's clock gives

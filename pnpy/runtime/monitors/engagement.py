@@ -493,12 +493,16 @@ class _TraceReader:
                 if k + 1 < n_samples and samples[k + 1].t <= t_step:
                     monitor._deliver(t_step)
                 else:  # one sample (the usual step)
-                    if k + 1 < n_samples:
-                        monitor._taken = k + 1
-                    else:
+                    sample = samples[k]
+                    if k + 1 == n_samples:
                         monitor._samples, monitor._taken = [], 0
+                    elif k < 1024:
+                        monitor._taken = k + 1
+                    else:  # drop the given ones now and then (as `_deliver`)
+                        del samples[: k + 1]
+                        monitor._taken = 0
                     if opened:
-                        monitor._give(samples[k])
+                        monitor._give(sample)
             pending: deque[tuple[str, tuple[str, str, tuple[str, str], bool]]] | None = None
             replaced: object = None
             while i < n:
