@@ -241,7 +241,6 @@ class EngagementMonitor(SinkBase):
         return self.reads_trace and not (
             self.batches
             and getattr(self.source, "prompt", False)
-            and not self._listeners
             and not self.sample_taps
             and not self._publishes()
         )
@@ -328,7 +327,7 @@ class EngagementMonitor(SinkBase):
             j += 1
         ready = samples[k:j] if k or j < n else samples
         if j < n:  # some are stamped later: keep them, drop the given ones now and then
-            if j > 1024:
+            if j > _GIVEN_KEPT:
                 del samples[:j]
                 j = 0
             self._taken = j
@@ -360,7 +359,7 @@ class EngagementMonitor(SinkBase):
         seg.append(now)
         seg.append(status)
         hub = self._hub
-        if not self._listeners and not (self.publish and hub is not None and len(hub.sinks) > 1):
+        if not self._publishes():
             # nobody waits for it: the record is made when asked for (`records`, `last`)
             closed = self._closed
             closed.append(seg)
@@ -409,17 +408,16 @@ class EngagementMonitor(SinkBase):
 _WITH_STATUS = frozenset({EventKind.END, EventKind.FAIL, EventKind.INTERRUPT, EventKind.RELEASE})
 """Unfired action events the trace follows with the executable's status and reason."""
 _SPECIAL = frozenset({ActionEvent, PlanEnded})
-_STATE = ActionState
-"""The type of the usual first fact of an end: the executable's state."""
+_END, _FAIL, _INTERRUPT, _RESUME, _RELEASE, _START = (
+    EventKind.END, EventKind.FAIL, EventKind.INTERRUPT, EventKind.RESUME, EventKind.RELEASE, EventKind.START,
+)
+_GIVEN_KEPT = 1024
+"""How many samples already given the monitor keeps while later ones wait, before dropping them."""
 
 
 def _is_close(entry: object) -> bool:
     """Whether a trace entry is a step's close, ``(step, clock time)`` (a firing is ``(path, t)``)."""
     return type(entry) is tuple and type(entry[0]) is int
-_END, _FAIL, _INTERRUPT, _RESUME, _RELEASE, _START = (
-    EventKind.END, EventKind.FAIL, EventKind.INTERRUPT, EventKind.RESUME, EventKind.RELEASE, EventKind.START,
-)
-
 
 
 class _TraceReader:
@@ -482,8 +480,7 @@ class _TraceReader:
             if not ends or ends[-1][0] < last:
                 ends.append((stop, now))  # the rest after the last close
         opened, cache, released = monitor._open, self._calls, self._released
-        hub = monitor._hub  # _publishes(), inlined
-        quiet = not monitor._listeners and not (monitor.publish and hub is not None and len(hub.sinks) > 1)
+        quiet = not monitor._publishes()
         closed = monitor._closed
         i = start
         for n, t_step in ends:
@@ -496,7 +493,7 @@ class _TraceReader:
                     sample = samples[k]
                     if k + 1 == n_samples:
                         monitor._samples, monitor._taken = [], 0
-                    elif k < 1024:
+                    elif k < _GIVEN_KEPT:
                         monitor._taken = k + 1
                     else:  # drop the given ones now and then (as `_deliver`)
                         del samples[: k + 1]
@@ -523,7 +520,8 @@ class _TraceReader:
                     for c, call in enumerate(calls):
                         f = entries[i] if i < n else None
                         tf = type(f)
-                        if tf is _STATE or (f != TRACE_REPLACED if tf is str else f is not False and isinstance(f, str)):
+                        # an end's state, a start's name (not the replaced marker), another status
+                        if tf is ActionState or (f != TRACE_REPLACED if tf is str else f is not False and isinstance(f, str)):
                             i += 2  # an end's status and reason, a start's name and parameters
                         elif f is False:
                             i += 1  # the call found no executable
