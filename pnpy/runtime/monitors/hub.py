@@ -127,9 +127,8 @@ class Monitors:
         """The executor's step trace while some sink reads it."""
         self.trace_steps: list[int] = []
         """Where each step's close ``(step, clock time)`` lies in the trace being kept, in order
-        (emptied with it): a reader of a batch finds each step's time without looking for it."""
-        self._trace_closed = 0
-        """Its length after the last step's close: more, and the step did something."""
+        (emptied with it): a reader of a batch finds each step's time without looking for it;
+        past the last close, the step being made did something."""
         self._wired = -1
         self._kinds = {
             EventKind.START: self._action_started,
@@ -220,7 +219,10 @@ class Monitors:
         elif self._trace_ours:
             ex.trace = None
             self._trace_ours = False
-        self._trace = ex.trace if self._tracers else None
+        trace = ex.trace if self._tracers else None
+        if trace is not self._trace:
+            self.trace_steps.clear()  # another list (or none): its closes are not the old one's
+        self._trace = trace
 
     @property
     def trace(self) -> list[object] | None:
@@ -236,7 +238,6 @@ class Monitors:
         step (they may publish events: an event published meanwhile goes to the sinks directly,
         after the trace it follows)."""
         trace = self._trace
-        self._trace_closed = 0
         if trace is None or (not trace and not self._every_step):
             return
         self._trace = None  # `trace` is None while it is handed over
@@ -283,7 +284,6 @@ class Monitors:
         if ex.trace:
             ex.trace.clear()  # what happened before the run's start is not the run's
         self.trace_steps.clear()
-        self._trace_closed = 0
         self._started = True
         self._rewire()  # started: the steps matter only to sinks of marking changes or steps
         if meta:
@@ -331,15 +331,13 @@ class Monitors:
             self._flush()
         trace = self._trace
         if trace is not None:
-            n = len(trace)
-            if n > self._trace_closed:
+            n, steps = len(trace), self.trace_steps
+            if n > (steps[-1] + 1 if steps else 0):
                 # the step did something: close it, (step, clock time); hand over a few steps at a time
                 trace.append((self.executor.step_count, self.clock.now()))  # type: ignore[union-attr]
-                self.trace_steps.append(n)
+                steps.append(n)
                 if n >= TRACE_BATCH or self._every_step:
                     self.hand_trace()
-                else:
-                    self._trace_closed = n + 1
             elif self._every_step:
                 self.hand_trace()
         if self._want_step:
