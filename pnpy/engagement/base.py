@@ -36,8 +36,8 @@ class EngagementSource(Protocol):
     A source may also say ``prompt = True`` (an optional attribute, False when absent): every
     sample stamped at or before a time is there by a poll at that time, whenever and however
     often it is polled (a script, a simulation, a recording). The monitor may then poll it
-    rarely and give each sample to the actions by its stamp (docs/monitors.md, "Engagement from
-    the trace"). A camera whose frames are rated after they were taken is not prompt.
+    rarely and give each sample to the actions by its stamp (docs/monitors.md, "Sinks"). A
+    camera whose frames are rated after they were taken is not prompt.
     """
 
     def poll(self, now: float) -> list[EngagementSample]:
